@@ -1,0 +1,1 @@
+//! IMU preintegration (Forster et al. 2017), bias model and the IMU factor.

@@ -1,0 +1,1 @@
+//! Point-cloud registration: depth to cloud, FPFH, RANSAC, ICP variants, information matrices.

@@ -1,0 +1,1 @@
+//! Niryo Ned / Ned2 kinematics from the URDF, hand-eye calibration.

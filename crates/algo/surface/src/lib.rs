@@ -1,0 +1,1 @@
+//! TSDF fusion, marching cubes, mesh clean-up, the ear model, the earplug and its mould.

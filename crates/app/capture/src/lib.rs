@@ -1,0 +1,1 @@
+//! The capture server: Socket.IO phone protocol, web app, storage in the recording layout, robot driving.

@@ -1,0 +1,1 @@
+//! Composes the algorithms: configuration, pose-graph construction, reconstruct, evaluate.

@@ -1,0 +1,40 @@
+//! # f2e_geom: the geometry core of fit2ear
+//!
+//! Everything else in the workspace builds on these types. Nothing here does I/O.
+//!
+//! | module | what it holds |
+//! | --- | --- |
+//! | [`lie`] | [`So3`] and [`Se3`] over `f64`: exp/log, hat/vee, adjoint, left/right Jacobians and their inverses, interpolation |
+//! | [`camera`] | [`PinholeCamera`]: projection, back-projection, scaling to another resolution |
+//! | [`point_cloud`] | [`PointCloud`]: points with optional normals and colours |
+//! | [`mesh`] | [`TriangleMesh`]: indexed triangles with optional normals and colours |
+//! | [`nn`] | nearest-neighbour search behind [`NearestNeighbors`]: [`KdTree`], [`VoxelHashMap`], [`BruteForce`] (the test oracle) |
+//! | [`voxel_downsample`] | Open3D-style voxel-grid averaging |
+//! | [`normals`] | PCA normals from k-nearest or hybrid radius neighbourhoods, oriented to a viewpoint |
+//! | [`testing`] | numeric-Jacobian checks used by every crate's tests |
+//!
+//! Conventions: SI units (metres, radians, seconds); transforms are named
+//! `a_from_b` and map coordinates in frame `b` to frame `a`; points are
+//! [`Vec3`] and carry their frame in their name (`p_in_camera`).
+#![deny(missing_docs)]
+
+pub mod camera;
+pub mod error;
+pub mod lie;
+pub mod mesh;
+pub mod nn;
+pub mod normals;
+pub mod point_cloud;
+pub mod testing;
+pub mod types;
+pub mod voxel_downsample;
+
+pub use camera::PinholeCamera;
+pub use error::GeomError;
+pub use lie::{Se3, So3};
+pub use mesh::TriangleMesh;
+pub use nn::{BruteForce, KdTree, NearestNeighbors, Neighbor, VoxelHashMap};
+pub use normals::{NormalConfig, estimate_normals, orient_normals_towards};
+pub use point_cloud::PointCloud;
+pub use types::{Mat3, Mat4, Mat6, Vec3, Vec6};
+pub use voxel_downsample::voxel_downsample;

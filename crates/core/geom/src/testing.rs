@@ -1,0 +1,44 @@
+//! Test helpers shared by every crate: numeric Jacobians by central differences.
+//!
+//! Every analytic Jacobian in the workspace is checked with
+//! [`assert_jacobian_numeric`] in its own test module.
+
+use nalgebra::{DMatrix, DVector};
+
+/// Central-difference Jacobian of `f` at `x` with step `eps`.
+pub fn numeric_jacobian(
+    f: impl Fn(&DVector<f64>) -> DVector<f64>,
+    x: &DVector<f64>,
+    eps: f64,
+) -> DMatrix<f64> {
+    let f0 = f(x);
+    let mut jac = DMatrix::zeros(f0.len(), x.len());
+    for i in 0..x.len() {
+        let mut xp = x.clone();
+        let mut xm = x.clone();
+        xp[i] += eps;
+        xm[i] -= eps;
+        let col = (f(&xp) - f(&xm)) / (2.0 * eps);
+        jac.set_column(i, &col);
+    }
+    jac
+}
+
+/// Panics (this is for tests) unless `analytic` matches the central-difference
+/// Jacobian of `f` at `x` to `tol`, relative to the larger of 1 and the
+/// Jacobian's largest entry.
+pub fn assert_jacobian_numeric(
+    f: impl Fn(&DVector<f64>) -> DVector<f64>,
+    x: &DVector<f64>,
+    analytic: &DMatrix<f64>,
+    tol: f64,
+) {
+    let numeric = numeric_jacobian(f, x, 1e-6);
+    assert_eq!(numeric.shape(), analytic.shape(), "Jacobian shape");
+    let scale = numeric.abs().max().max(1.0);
+    let err = (&numeric - analytic).abs().max();
+    assert!(
+        err <= tol * scale,
+        "analytic Jacobian differs from numeric by {err:.3e} (tol {tol:.1e}, scale {scale:.3e})\nanalytic: {analytic:.6}\nnumeric: {numeric:.6}"
+    );
+}

@@ -1,0 +1,1 @@
+//! Sparse non-linear least squares on manifolds: typed variables, factors, robust kernels, Levenberg-Marquardt on a sparse Cholesky.

@@ -1,0 +1,1 @@
+//! Scan simulator: parametric ear and head, TrueDepth depth and colour, IMU, Niryo Ned, with ground truth.
