@@ -22,6 +22,7 @@ pub mod camera;
 pub mod error;
 pub mod lie;
 pub mod mesh;
+pub mod mesh_checks;
 pub mod nn;
 pub mod normals;
 pub mod point_cloud;

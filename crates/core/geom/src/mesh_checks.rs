@@ -1,0 +1,1 @@
+//! Mesh checks: watertight, edge-manifold, consistently oriented, self-intersection free, positive volume. (Being written.)
