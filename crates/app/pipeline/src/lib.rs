@@ -1,1 +1,10 @@
-//! Composes the algorithms: configuration, pose-graph construction, reconstruct, evaluate.
+//! # f2e_pipeline: the stages composed
+//!
+//! | module | what it holds |
+//! | --- | --- |
+//! | [`trajectory`] | recording -> camera trajectory: clouds, initial guesses, registration, pose graph, calibration |
+//! | [`eval`] | ATE/RPE (Umeyama alignment), evaluation against `groundtruth/` |
+#![deny(missing_docs)]
+
+pub mod eval;
+pub mod trajectory;

@@ -1,0 +1,1 @@
+//! ATE / RPE and evaluation against ground truth (being written).

@@ -1,0 +1,1 @@
+//! Recording -> camera trajectory (being written).
