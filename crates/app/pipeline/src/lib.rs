@@ -6,5 +6,5 @@
 //! | [`eval`] | ATE/RPE (Umeyama alignment), evaluation against `groundtruth/` |
 #![deny(missing_docs)]
 
-pub mod eval;
+pub use f2e_eval as eval;
 pub mod trajectory;

@@ -1,0 +1,15 @@
+//! # f2e_eval: evaluation against ground truth
+//!
+//! | module | what it holds |
+//! | --- | --- |
+//! | [`umeyama`] | closed-form rigid alignment of point sets |
+//! | [`trajectory_metrics`] | ATE and RPE as `evo_ape -a` / `evo_rpe` compute them, with timestamp association |
+#![deny(missing_docs)]
+
+pub mod trajectory_metrics;
+pub mod umeyama;
+
+pub use trajectory_metrics::{
+    ErrorStats, TrajectoryMetrics, associate, ate, evaluate_trajectory, rpe,
+};
+pub use umeyama::umeyama_se3;

@@ -1,1 +1,0 @@
-//! ATE / RPE and evaluation against ground truth (being written).
