@@ -2,6 +2,8 @@
 //! from PyPI (evo 1.38). Needs the Python venv (`bench/venv.sh`); skipped
 //! without it unless `F2E_REQUIRE_EXTERNAL=1`.
 
+#![allow(clippy::unwrap_used)]
+
 use f2e_eval::evaluate_trajectory;
 use f2e_geom::{Se3, So3, Vec3, Vec6};
 use std::path::{Path, PathBuf};
