@@ -10,6 +10,7 @@ pub mod trajectory_metrics;
 pub mod umeyama;
 
 pub use trajectory_metrics::{
-    ErrorStats, TrajectoryMetrics, associate, ate, evaluate_trajectory, rpe,
+    DEFAULT_MAX_DIFF_S, ErrorStats, TrajectoryMetrics, associate, ate, evaluate_trajectory,
+    evaluate_trajectory_with, rpe,
 };
 pub use umeyama::umeyama_se3;

@@ -131,9 +131,21 @@ pub fn rpe(est: &[Se3], gt: &[Se3], delta: usize) -> (Vec<f64>, Vec<f64>) {
     (trans, rot)
 }
 
-/// Associates by timestamp (0.01 s) and computes ATE and RPE (delta 1).
+/// evo's default largest stamp difference when matching poses, seconds.
+pub const DEFAULT_MAX_DIFF_S: f64 = 0.01;
+
+/// Associates by timestamp ([`DEFAULT_MAX_DIFF_S`]) and computes ATE and RPE (delta 1).
 pub fn evaluate_trajectory(est: &[(f64, Se3)], gt: &[(f64, Se3)]) -> Option<TrajectoryMetrics> {
-    let pairs = associate(est, gt, 0.01);
+    evaluate_trajectory_with(est, gt, DEFAULT_MAX_DIFF_S)
+}
+
+/// As [`evaluate_trajectory`], with a chosen largest stamp difference.
+pub fn evaluate_trajectory_with(
+    est: &[(f64, Se3)],
+    gt: &[(f64, Se3)],
+    max_diff_s: f64,
+) -> Option<TrajectoryMetrics> {
+    let pairs = associate(est, gt, max_diff_s);
     let e: Vec<Se3> = pairs.iter().map(|&(i, _)| est[i].1).collect();
     let g: Vec<Se3> = pairs.iter().map(|&(_, j)| gt[j].1).collect();
     let (ate_errors, gt_from_est) = ate(&e, &g)?;
