@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 mod cmd;
+mod progress;
 
 /// fit2ear: smartphone depth scans of an ear to a 3D ear model and a personalised earplug.
 #[derive(Parser, Debug)]

@@ -1,12 +1,20 @@
-//! `fit2ear config`.
-/// Arguments of this subcommand (not implemented yet).
+//! `fit2ear config --default`: prints the default configuration as TOML.
+
+/// Arguments of `fit2ear config`.
 #[derive(clap::Args, Debug)]
 pub struct ConfigArgs {
-    /// Free arguments.
-    pub args: Vec<String>,
+    /// Print the defaults (the only mode for now; a file given to
+    /// `reconstruct --config` may override any subset).
+    #[arg(long)]
+    pub default: bool,
+    /// Validate a TOML file instead and print the effective configuration.
+    #[arg(long, conflicts_with = "default")]
+    pub check: Option<std::path::PathBuf>,
 }
 
-/// Runs the subcommand.
-pub fn run(_args: ConfigArgs) -> anyhow::Result<()> {
-    anyhow::bail!("this subcommand is not implemented yet")
+/// Runs `fit2ear config`.
+pub fn run(args: ConfigArgs) -> anyhow::Result<()> {
+    let config = super::reconstruct::load_config(args.check.as_deref())?;
+    print!("{}", config.to_toml_string()?);
+    Ok(())
 }

@@ -1,12 +1,62 @@
-//! `fit2ear reconstruct`.
-/// Arguments of this subcommand (not implemented yet).
+//! `fit2ear reconstruct <recording> --out DIR [--config FILE.toml] [--mould]`.
+
+use anyhow::Context;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `fit2ear reconstruct`.
 #[derive(clap::Args, Debug)]
 pub struct ReconstructArgs {
-    /// Free arguments.
-    pub args: Vec<String>,
+    /// The recording folder.
+    pub recording: PathBuf,
+    /// Output folder (replaced atomically when the run succeeds).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// A TOML file overriding any subset of `fit2ear config --default`.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Also build the two-part casting mould.
+    #[arg(long)]
+    pub mould: bool,
 }
 
-/// Runs the subcommand.
-pub fn run(_args: ReconstructArgs) -> anyhow::Result<()> {
-    anyhow::bail!("this subcommand is not implemented yet")
+/// Loads `--config` over the defaults.
+pub fn load_config(path: Option<&Path>) -> anyhow::Result<f2e_pipeline::Config> {
+    match path {
+        None => Ok(f2e_pipeline::Config::default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            f2e_pipeline::Config::from_toml_str(&text).with_context(|| format!("in {}", p.display()))
+        }
+    }
+}
+
+/// Runs `fit2ear reconstruct`.
+pub fn run(args: ReconstructArgs) -> anyhow::Result<()> {
+    let mut config = load_config(args.config.as_deref())?;
+    config.output.mould |= args.mould;
+    let progress = crate::progress::TerminalProgress::new("");
+    let summary = f2e_pipeline::reconstruct(&args.recording, &args.out, &config, &progress)
+        .with_context(|| format!("reconstructing {}", args.recording.display()))?;
+    print_summary(&summary, &args.out);
+    Ok(())
+}
+
+/// The short table printed after a reconstruction.
+pub fn print_summary(s: &f2e_pipeline::ReconstructSummary, out: &Path) {
+    println!("reconstructed {} frames in {:.2} s -> {}", s.frames, s.total_seconds, out.display());
+    for (stage, secs) in &s.stage_seconds {
+        println!("  {stage:<12} {secs:>7.2} s");
+    }
+    if let Some(v) = s.earplug.get("volume_mm3").and_then(|v| v.as_f64()) {
+        println!("earplug: {v:.0} mm³");
+    }
+    if let Some(e) = &s.eval {
+        println!("against ground truth:");
+        for (k, v) in e.rows() {
+            println!("  {k:<28} {v}");
+        }
+    }
+    for w in &s.warnings {
+        println!("warning: {w}");
+    }
 }

@@ -1,0 +1,84 @@
+//! Metrics of a reconstruction against a simulated recording's
+//! `groundtruth/`: trajectory (ATE/RPE), ear surface (Chamfer, accuracy,
+//! completeness) in the true frame.
+
+use f2e_geom::{Se3, TriangleMesh, Vec3};
+
+/// Radius of the ear region the surface metrics look at, metres.
+pub const EAR_REGION_RADIUS_M: f64 = 0.025;
+/// Distance thresholds for completeness and precision, metres.
+pub const SURFACE_THRESHOLDS_M: [f64; 3] = [0.25e-3, 0.5e-3, 1.0e-3];
+
+/// Everything measured against ground truth.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct EvalReport {
+    /// ATE/RPE of the camera trajectory.
+    pub trajectory: Option<f2e_eval::TrajectoryMetrics>,
+    /// Ear-model surface metrics in the true frame (25 mm around the ear).
+    pub surface: Option<f2e_surface::SurfaceMetrics>,
+    /// Problems that prevented a metric.
+    pub notes: Vec<String>,
+    /// True camera positions mapped into the estimate's frame (for plots).
+    #[serde(skip)]
+    pub aligned_truth_positions: Vec<Vec3>,
+}
+
+impl EvalReport {
+    /// Rows for a table: (metric, value with unit).
+    pub fn rows(&self) -> Vec<(String, String)> {
+        let mut rows = Vec::new();
+        if let Some(t) = &self.trajectory {
+            rows.push(("trajectory ATE (RMSE)".into(), format!("{:.3} mm", t.ate_m.rmse * 1e3)));
+            rows.push(("trajectory ATE (max)".into(), format!("{:.3} mm", t.ate_m.max * 1e3)));
+            rows.push(("RPE translation (RMSE)".into(), format!("{:.3} mm", t.rpe_translation_m.rmse * 1e3)));
+            rows.push(("RPE rotation (RMSE)".into(), format!("{:.3} deg", t.rpe_rotation_deg.rmse)));
+        }
+        if let Some(s) = &self.surface {
+            rows.push(("ear Chamfer".into(), format!("{:.3} mm", s.chamfer_m * 1e3)));
+            rows.push(("ear accuracy (mean)".into(), format!("{:.3} mm", s.accuracy_mean_m * 1e3)));
+            rows.push(("ear completeness (mean)".into(), format!("{:.3} mm", s.completeness_mean_m * 1e3)));
+            for (th, c) in s.thresholds_m.iter().zip(&s.completeness_fraction) {
+                rows.push((format!("ear completeness @ {:.2} mm", th * 1e3), format!("{:.1} %", c * 100.0)));
+            }
+        }
+        for n in &self.notes {
+            rows.push(("note".into(), n.clone()));
+        }
+        rows
+    }
+}
+
+fn vec3_of(v: &serde_json::Value) -> Option<Vec3> {
+    let a = v.as_array()?;
+    Some(Vec3::new(a.first()?.as_f64()?, a.get(1)?.as_f64()?, a.get(2)?.as_f64()?))
+}
+
+/// Compares the outputs of a reconstruction with the ground truth.
+pub fn evaluate_outputs(
+    gt: &f2e_io::GroundTruth,
+    world_from_camera: &[(i64, Se3)],
+    ear: &TriangleMesh,
+    _plug: Option<&TriangleMesh>,
+    _earplug: &f2e_earplug::EarplugConfig,
+) -> EvalReport {
+    let mut notes = Vec::new();
+    let est: Vec<(f64, Se3)> = world_from_camera.iter().map(|(t, p)| (*t as f64 * 1e-9, *p)).collect();
+    let trajectory = f2e_eval::evaluate_trajectory(&est, &gt.world_from_camera);
+    if trajectory.is_none() {
+        notes.push("trajectory: too few poses matched the ground truth by timestamp".into());
+    }
+    let mut aligned_truth_positions = Vec::new();
+    let mut surface = None;
+    if let Some(t) = &trajectory {
+        let est_from_gt = t.gt_from_est.inverse();
+        aligned_truth_positions = gt.world_from_camera.iter().map(|(_, p)| est_from_gt * p.translation).collect();
+        match (&gt.surface, gt.truth.get("ear_center_in_world").and_then(vec3_of)) {
+            (Some(reference), Some(center)) => {
+                let ear_in_truth = ear.transformed(&t.gt_from_est);
+                surface = Some(f2e_surface::surface_metrics(&ear_in_truth, reference, &center, EAR_REGION_RADIUS_M, &SURFACE_THRESHOLDS_M));
+            }
+            _ => notes.push("surface: groundtruth/surface.ply or truth.json ear_center_in_world missing".into()),
+        }
+    }
+    EvalReport { trajectory, surface, notes, aligned_truth_positions }
+}

@@ -1,0 +1,221 @@
+//! The main job: a recording folder in, trajectory, ear model, earplug and a
+//! report out. It composes library calls and holds no algorithm.
+
+use crate::config::Config;
+use crate::error::PipelineError;
+use crate::evaluate::{EvalReport, evaluate_outputs};
+use crate::output_dir::StagingDir;
+use crate::progress::{Progress, StageTimer};
+use crate::report::{self, ReportData, ViewerMesh};
+use f2e_geom::{Se3, TriangleMesh, Vec3};
+use std::path::{Path, PathBuf};
+
+/// What a reconstruction produced; written as `summary.json`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ReconstructSummary {
+    /// The recording folder.
+    pub recording: String,
+    /// Frames read.
+    pub frames: usize,
+    /// Per-stage wall times (stage, seconds).
+    pub stage_seconds: Vec<(String, f64)>,
+    /// Total wall time, seconds.
+    pub total_seconds: f64,
+    /// The trajectory stage's report (edges, solver, calibration).
+    pub trajectory: serde_json::Value,
+    /// Fused surface size.
+    pub surface_vertices: usize,
+    /// Fused surface size.
+    pub surface_triangles: usize,
+    /// The ear model's statistics and checks.
+    pub ear: serde_json::Value,
+    /// The earplug's measurements and checks.
+    pub earplug: serde_json::Value,
+    /// The mould's report, when built.
+    pub mould: Option<serde_json::Value>,
+    /// Metrics against `groundtruth/`, when present.
+    pub eval: Option<EvalReport>,
+    /// Non-fatal problems.
+    pub warnings: Vec<String>,
+    /// Files written, relative to the output folder.
+    pub outputs: Vec<String>,
+}
+
+/// Runs every stage on `recording_dir` and writes the outputs into `out_dir`
+/// atomically (a half-written `out_dir` never exists).
+pub fn reconstruct(
+    recording_dir: &Path,
+    out_dir: &Path,
+    config: &Config,
+    progress: &dyn Progress,
+) -> Result<ReconstructSummary, PipelineError> {
+    let start = std::time::Instant::now();
+    let mut timer = StageTimer::new(progress);
+    let options = f2e_io::ReadOptions { load_images: true, max_depth_m: config.read.max_depth_m, ..Default::default() };
+    let rec = timer.run("read", 0, |_| f2e_io::read_recording(recording_dir, &options))?;
+    if rec.frames.len() < 2 {
+        return Err(PipelineError::stage("read", format!("{} has {} usable frames; at least 2 are needed", recording_dir.display(), rec.frames.len())));
+    }
+    let mut warnings = rec.warnings.clone();
+
+    let traj = timer.run("trajectory", rec.frames.len() as u64, |_| {
+        crate::trajectory::estimate_trajectory(&rec, &config.trajectory)
+    }).map_err(|e| PipelineError::stage("trajectory", e))?;
+    warnings.extend(traj.warnings.iter().cloned());
+    let poses: Vec<Se3> = traj.world_from_camera.iter().map(|(_, p)| *p).collect();
+
+    let fused = timer.run("tsdf", rec.frames.len() as u64, |p| fuse(&rec, &poses, config, p))?;
+
+    let region = f2e_surface::estimate_ear_region(&poses, &fused);
+    let ear = timer.run("ear model", 0, |_| f2e_surface::ear_model(&fused, &region, &config.ear))
+        .map_err(|e| PipelineError::stage("ear model", e))?;
+
+    let plug = timer.run("earplug", 0, |_| -> Result<_, PipelineError> {
+        let hint = f2e_earplug::EarHint { center: region.center_in_world, outward: region.outward_in_world };
+        let anatomy = f2e_earplug::detect_anatomy(&ear.mesh, Some(&hint)).map_err(|e| PipelineError::stage("earplug", e))?;
+        f2e_earplug::build_earplug(&ear.mesh, &anatomy, &config.earplug).map_err(|e| PipelineError::stage("earplug", e))
+    })?;
+
+    let mould = if config.output.mould {
+        Some(timer.run("mould", 0, |_| f2e_earplug::build_mould(&plug.mesh, &config.mould))
+            .map_err(|e| PipelineError::stage("mould", e))?)
+    } else {
+        None
+    };
+
+    // Write everything into a staging folder, then move it into place.
+    let staging = StagingDir::new(out_dir)?;
+    let dir = staging.path().to_path_buf();
+    let mut outputs = Vec::new();
+    timer.run("write", 0, |_| -> Result<(), PipelineError> {
+        let stamped: Vec<(f64, Se3)> = traj.world_from_camera.iter().map(|(t, p)| (*t as f64 * 1e-9, *p)).collect();
+        f2e_io::write_tum(&dir.join("trajectory.tum"), &stamped)?;
+        write_json(&dir.join("calibration.json"), &traj.calibration)?;
+        f2e_io::write_ply_mesh(&dir.join("ear.ply"), &ear.mesh, true)?;
+        f2e_io::write_stl(&dir.join("ear.stl"), &ear.mesh)?;
+        f2e_io::write_stl(&dir.join("earplug.stl"), &plug.mesh)?;
+        f2e_io::write_3mf(&dir.join("earplug.3mf"), &[("earplug", &plug.mesh)])?;
+        outputs.extend(["trajectory.tum", "calibration.json", "ear.ply", "ear.stl", "earplug.stl", "earplug.3mf"].map(String::from));
+        if let Some(m) = &mould {
+            f2e_io::write_stl(&dir.join("mould_a.stl"), &m.half_a)?;
+            f2e_io::write_stl(&dir.join("mould_b.stl"), &m.half_b)?;
+            f2e_io::write_3mf(&dir.join("mould.3mf"), &[("mould_a", &m.print_a), ("mould_b", &m.print_b)])?;
+            outputs.extend(["mould_a.stl", "mould_b.stl", "mould.3mf"].map(String::from));
+        }
+        f2e_io::write_atomic(&dir.join("config.toml"), config.to_toml_string()?.as_bytes())?;
+        outputs.push("config.toml".into());
+        Ok(())
+    })?;
+
+    let eval = match f2e_io::read_groundtruth(recording_dir)? {
+        Some(gt) => Some(timer.run("eval", 0, |_| evaluate_outputs(&gt, &traj.world_from_camera, &ear.mesh, Some(&plug.mesh), &config.earplug))),
+        None => None,
+    };
+
+    let summary = ReconstructSummary {
+        recording: recording_dir.display().to_string(),
+        frames: rec.frames.len(),
+        stage_seconds: timer.seconds.clone(),
+        total_seconds: start.elapsed().as_secs_f64(),
+        trajectory: serde_json::to_value(&traj.report).unwrap_or(serde_json::Value::Null),
+        surface_vertices: fused.vertices.len(),
+        surface_triangles: fused.triangles.len(),
+        ear: serde_json::to_value(&ear.report).unwrap_or(serde_json::Value::Null),
+        earplug: earplug_json(&plug),
+        mould: mould.as_ref().map(|m| serde_json::to_value(&m.report).unwrap_or(serde_json::Value::Null)),
+        eval,
+        warnings,
+        outputs: {
+            let mut o = outputs;
+            o.extend(["summary.json", "report.html"].map(String::from));
+            o
+        },
+    };
+    write_json(&dir.join("summary.json"), &summary)?;
+    let html = report_page(&summary, &traj.world_from_camera, &ear.mesh, &plug.mesh, recording_dir, &traj.residuals);
+    f2e_io::write_atomic(&dir.join("report.html"), html.as_bytes())?;
+    staging.commit()?;
+    Ok(summary)
+}
+
+fn fuse(rec: &f2e_io::Recording, poses: &[Se3], config: &Config, progress: &dyn Progress) -> Result<TriangleMesh, PipelineError> {
+    let mut volume = f2e_surface::TsdfVolume::new(&config.tsdf).map_err(|e| PipelineError::stage("tsdf", e))?;
+    for (frame, pose) in rec.frames.iter().zip(poses) {
+        let rgb = frame.image.as_ref().map(|im| (im.rgb.as_slice(), im.width, im.height));
+        volume
+            .integrate(&frame.depth.depth_m, frame.depth.width, frame.depth.height, &frame.camera, pose, rgb)
+            .map_err(|e| PipelineError::stage("tsdf", format!("frame {}: {e}", frame.index)))?;
+        progress.advance(1);
+    }
+    let mesh = volume.extract_mesh();
+    if mesh.triangles.is_empty() {
+        return Err(PipelineError::stage("tsdf", "the fused volume holds no surface (no valid depth near the poses?)"));
+    }
+    Ok(mesh)
+}
+
+fn earplug_json(plug: &f2e_earplug::EarplugResult) -> serde_json::Value {
+    serde_json::json!({
+        "volume_mm3": plug.volume_m3 * 1e9,
+        "bounding_size_mm": [plug.bounding_size_m.x * 1e3, plug.bounding_size_m.y * 1e3, plug.bounding_size_m.z * 1e3],
+        "canal_length_mm": plug.canal_length_m * 1e3,
+        "min_wall_thickness_mm": plug.min_wall_thickness_m * 1e3,
+        "checks": serde_json::to_value(&plug.checks).unwrap_or(serde_json::Value::Null),
+        "triangles": plug.mesh.triangles.len(),
+    })
+}
+
+fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), PipelineError> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| PipelineError::stage("write", e))?;
+    f2e_io::write_atomic(path, text.as_bytes())?;
+    Ok(())
+}
+
+fn report_page(
+    summary: &ReconstructSummary,
+    trajectory: &[(i64, Se3)],
+    ear: &TriangleMesh,
+    plug: &TriangleMesh,
+    recording_dir: &Path,
+    residuals: &[(String, Vec<f64>)],
+) -> String {
+    let name = recording_dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let mut facts = vec![
+        ("recording".to_string(), summary.recording.clone()),
+        ("frames".to_string(), summary.frames.to_string()),
+        ("total time".to_string(), format!("{:.2} s", summary.total_seconds)),
+        ("fused surface".to_string(), format!("{} triangles", summary.surface_triangles)),
+    ];
+    for (k, v) in [("earplug volume", "volume_mm3"), ("earplug canal length", "canal_length_mm"), ("earplug min wall", "min_wall_thickness_mm")] {
+        if let Some(x) = summary.earplug.get(v).and_then(|x| x.as_f64()) {
+            facts.push((k.to_string(), format!("{x:.2} {}", if v == "volume_mm3" { "mm³" } else { "mm" })));
+        }
+    }
+    let mut metrics = Vec::new();
+    let mut truth_positions = None;
+    if let Some(e) = &summary.eval {
+        metrics = e.rows();
+        truth_positions = Some(e.aligned_truth_positions.clone());
+    }
+    let data = ReportData {
+        title: format!("fit2ear reconstruction: {name}"),
+        facts,
+        metrics,
+        stage_seconds: summary.stage_seconds.clone(),
+        trajectory: trajectory.iter().map(|(_, p)| p.translation).collect::<Vec<Vec3>>(),
+        trajectory_truth: truth_positions,
+        residuals: residuals.to_vec(),
+        meshes: vec![
+            ViewerMesh { name: "ear model", color: [0.85, 0.66, 0.56], alpha: 1.0, mesh: ear },
+            ViewerMesh { name: "earplug", color: [0.2, 0.7, 0.35], alpha: 0.85, mesh: plug },
+        ],
+        warnings: summary.warnings.clone(),
+        summary_json: serde_json::to_string_pretty(summary).unwrap_or_default(),
+    };
+    report::render_html(&data)
+}
+
+/// Where `reconstruct` writes for a recording inside `out_root` (batch mode).
+pub fn result_dir_for(out_root: &Path, recording_dir: &Path) -> PathBuf {
+    out_root.join(recording_dir.file_name().unwrap_or_default())
+}
