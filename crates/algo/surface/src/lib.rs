@@ -1,1 +1,18 @@
-//! TSDF fusion, marching cubes, mesh clean-up, the ear model, the earplug and its mould.
+//! # f2e_surface: from posed depth frames to a clean ear model
+//!
+//! The surface half of the Fit2Ear post-processing (paper §4.3), done
+//! automatically instead of in MeshLab and MeshMixer. Nothing here does I/O.
+//!
+//! | module | what it holds |
+//! | --- | --- |
+//! | [`marching_cubes`] | [`marching_cubes_dense`]: crack-free, oriented, shared-vertex marching cubes on SDF grids |
+//! | [`error`] | [`SurfaceError`]: invalid input |
+#![deny(missing_docs)]
+
+pub mod error;
+mod fast_hash;
+pub mod marching_cubes;
+pub(crate) mod topology;
+
+pub use error::SurfaceError;
+pub use marching_cubes::marching_cubes_dense;
