@@ -6,13 +6,18 @@
 //! | module | what it holds |
 //! | --- | --- |
 //! | [`marching_cubes`] | [`marching_cubes_dense`]: crack-free, oriented, shared-vertex marching cubes on SDF grids |
+//! | [`tsdf`] | [`TsdfVolume`]: sparse-block TSDF fusion of posed depth frames (weights by depth and viewing angle, colour), mesh extraction |
 //! | [`error`] | [`SurfaceError`]: invalid input |
 #![deny(missing_docs)]
 
 pub mod error;
 mod fast_hash;
 pub mod marching_cubes;
+#[cfg(test)]
+mod test_scenes;
 pub(crate) mod topology;
+pub mod tsdf;
 
 pub use error::SurfaceError;
 pub use marching_cubes::marching_cubes_dense;
+pub use tsdf::{TsdfConfig, TsdfDerived, TsdfVolume};
