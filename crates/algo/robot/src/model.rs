@@ -1,0 +1,206 @@
+//! The Niryo Ned and Ned2 kinematic chains, as in the URDF of
+//! `niryo_robot_description` (ned_ros HEAD f5489e4e; domain-facts §3).
+//!
+//! Each joint is `T_parent_child = Trans(xyz) · Rz(yaw) Ry(pitch) Rx(roll) · Rz(q)`:
+//! all joint axes are +z of the child frame.
+
+use f2e_geom::{Se3, So3, Vec3};
+
+/// π as written in the URDF xacro files (`PI = 3.14159265359`); the test
+/// vectors depend on it at the 1e-12 level only, but we match it anyway.
+#[allow(clippy::approx_constant)] // deliberately the URDF's truncated value
+pub const URDF_PI: f64 = 3.14159265359;
+
+/// Which arm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum RobotModel {
+    /// Niryo Ned (One-successor, 2020).
+    Ned,
+    /// Niryo Ned2 (2021).
+    Ned2,
+}
+
+/// A link of the chain; `Tool` (`tool_link`, the TCP without tool offset) is
+/// what `get_pose` reports and what the workspace calls the flange.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Link {
+    /// `base_link` (identity).
+    Base,
+    /// `shoulder_link`, after joint 1.
+    Shoulder,
+    /// `arm_link`, after joint 2.
+    Arm,
+    /// `elbow_link`, after joint 3.
+    Elbow,
+    /// `forearm_link`, after joint 4.
+    Forearm,
+    /// `wrist_link`, after joint 5.
+    Wrist,
+    /// `hand_link`, after joint 6.
+    Hand,
+    /// `tool_link`, fixed to `hand_link` (the flange / TCP).
+    Tool,
+}
+
+impl Link {
+    /// Number of joints between `base_link` and this link (`Tool` = 6).
+    pub fn num_joints(self) -> usize {
+        match self {
+            Link::Base => 0,
+            Link::Shoulder => 1,
+            Link::Arm => 2,
+            Link::Elbow => 3,
+            Link::Forearm => 4,
+            Link::Wrist => 5,
+            Link::Hand | Link::Tool => 6,
+        }
+    }
+}
+
+/// One URDF joint origin: `xyz` (m) and fixed-axis `rpy` (rad).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct JointOrigin {
+    pub xyz: [f64; 3],
+    pub rpy: [f64; 3],
+}
+
+impl JointOrigin {
+    pub(crate) fn transform(&self) -> Se3 {
+        Se3::new(
+            So3::from_rpy(self.rpy[0], self.rpy[1], self.rpy[2]),
+            Vec3::new(self.xyz[0], self.xyz[1], self.xyz[2]),
+        )
+    }
+}
+
+const H: f64 = URDF_PI / 2.0;
+
+const NED_JOINTS: [JointOrigin; 6] = [
+    JointOrigin {
+        xyz: [0.0, 0.0, 0.1065],
+        rpy: [0.0, 0.0, 0.0],
+    },
+    JointOrigin {
+        xyz: [0.0, 0.0, 0.065],
+        rpy: [H, -H, 0.0],
+    },
+    JointOrigin {
+        xyz: [0.221, -0.012, 0.0],
+        rpy: [0.0, 0.0, -H],
+    },
+    JointOrigin {
+        xyz: [0.047, 0.0325, 0.0],
+        rpy: [0.0, H, 0.0],
+    },
+    JointOrigin {
+        xyz: [0.0, 0.0, 0.188],
+        rpy: [URDF_PI, -H, URDF_PI],
+    },
+    JointOrigin {
+        xyz: [0.0197, 0.00925, 0.0],
+        rpy: [0.0, H, 0.0],
+    },
+];
+const NED_TOOL: JointOrigin = JointOrigin {
+    xyz: [0.0, 0.0, 0.0215],
+    rpy: [-H, -H, 0.0],
+};
+const NED_LIMITS_DEG: [(f64, f64); 6] = [
+    (-170.0, 170.0),
+    (-109.44, 34.96),
+    (-76.78, 89.96),
+    (-119.75, 119.75),
+    (-110.01, 60.17),
+    (-144.96, 144.96),
+];
+const NED_MAX_VELOCITY: [f64; 6] = [2.2, 2.2, 2.0, 2.0, 2.0, 2.0];
+
+const NED2_JOINTS: [JointOrigin; 6] = [
+    JointOrigin {
+        xyz: [0.0, 0.0, 0.1013],
+        rpy: [0.0, 0.0, 0.0],
+    },
+    JointOrigin {
+        xyz: [0.0, 0.0, 0.065],
+        rpy: [H, 0.0, 0.0],
+    },
+    JointOrigin {
+        xyz: [0.012, 0.221, 0.0],
+        rpy: [0.0, 0.0, H],
+    },
+    JointOrigin {
+        xyz: [0.0325, -0.065, 0.0],
+        rpy: [H, 0.0, 0.0],
+    },
+    JointOrigin {
+        xyz: [0.0, 0.0, 0.17],
+        rpy: [-H, 0.0, 0.0],
+    },
+    JointOrigin {
+        xyz: [0.00925, -0.0197, 0.0],
+        rpy: [H, 0.0, 0.0],
+    },
+];
+const NED2_TOOL: JointOrigin = JointOrigin {
+    xyz: [0.0, 0.0, 0.0285],
+    rpy: [URDF_PI, -H, 0.0],
+};
+const NED2_LIMITS_DEG: [(f64, f64); 6] = [
+    (-171.88, 171.88),
+    (-105.0, 34.96),
+    (-76.78, 89.96),
+    (-119.75, 119.75),
+    (-110.01, 110.17),
+    (-144.96, 144.96),
+];
+
+impl RobotModel {
+    pub(crate) fn joint_origins(&self) -> &'static [JointOrigin; 6] {
+        match self {
+            RobotModel::Ned => &NED_JOINTS,
+            RobotModel::Ned2 => &NED2_JOINTS,
+        }
+    }
+
+    /// `hand_link → tool_link` (the fixed `hand_tool_joint`).
+    pub fn hand_from_tool(&self) -> Se3 {
+        match self {
+            RobotModel::Ned => NED_TOOL.transform(),
+            RobotModel::Ned2 => NED2_TOOL.transform(),
+        }
+    }
+
+    /// Joint limits `(lower, upper)` in rad (URDF, safety margin 0).
+    pub fn joint_limits_rad(&self) -> [(f64, f64); 6] {
+        let deg = match self {
+            RobotModel::Ned => NED_LIMITS_DEG,
+            RobotModel::Ned2 => NED2_LIMITS_DEG,
+        };
+        deg.map(|(lo, hi)| (lo.to_radians(), hi.to_radians()))
+    }
+
+    /// Maximum joint speeds, rad/s (the Ned URDF values; used for both models).
+    pub fn max_joint_velocity_radps(&self) -> [f64; 6] {
+        NED_MAX_VELOCITY
+    }
+
+    /// Whether every joint is finite and within its limits.
+    pub fn within_limits(&self, q: &[f64; 6]) -> bool {
+        self.joint_limits_rad()
+            .iter()
+            .zip(q)
+            .all(|(&(lo, hi), &x)| x.is_finite() && x >= lo && x <= hi)
+    }
+
+    /// `q` clamped into the joint limits.
+    pub fn clamp_to_limits(&self, q: &[f64; 6]) -> [f64; 6] {
+        let limits = self.joint_limits_rad();
+        std::array::from_fn(|k| q[k].clamp(limits[k].0, limits[k].1))
+    }
+
+    /// The home ("sleep") joints `[0, 0.5, −1.25, 0, 0, 0]` rad, the same for
+    /// both models.
+    pub fn home_rad() -> [f64; 6] {
+        [0.0, 0.5, -1.25, 0.0, 0.0, 0.0]
+    }
+}
