@@ -7,17 +7,26 @@
 //! | --- | --- |
 //! | [`marching_cubes`] | [`marching_cubes_dense`]: crack-free, oriented, shared-vertex marching cubes on SDF grids |
 //! | [`tsdf`] | [`TsdfVolume`]: sparse-block TSDF fusion of posed depth frames (weights by depth and viewing angle, colour), mesh extraction |
+//! | [`metrics`] | [`surface_metrics`]: accuracy, completeness, Chamfer, p95 and threshold fractions in a ball; [`visible_triangles`]: what the cameras could see |
+//! | [`triangle_bvh`] | [`TriangleBvh`]: exact closest point and first ray hit on a mesh |
 //! | [`error`] | [`SurfaceError`]: invalid input |
 #![deny(missing_docs)]
 
 pub mod error;
 mod fast_hash;
 pub mod marching_cubes;
+pub mod metrics;
 #[cfg(test)]
 mod test_scenes;
 pub(crate) mod topology;
+pub mod triangle_bvh;
 pub mod tsdf;
 
 pub use error::SurfaceError;
 pub use marching_cubes::marching_cubes_dense;
+pub use metrics::{
+    SurfaceMetrics, SurfaceMetricsConfig, ThresholdFractions, VisibilityConfig, sample_surface,
+    surface_metrics, surface_metrics_with, visible_triangles,
+};
+pub use triangle_bvh::{ClosestPoint, TriangleBvh};
 pub use tsdf::{TsdfConfig, TsdfDerived, TsdfVolume};
