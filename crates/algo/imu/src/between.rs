@@ -1,15 +1,21 @@
 //! Preintegration of raw samples between two timestamps (e.g. two frames).
 
 use crate::{ImuBias, ImuError, ImuMeasurement, PreintegratedImu, PreintegrationParams};
-use f2e_geom::Vec3;
+use f2e_geom::{So3, Vec3};
 
 /// Preintegrates the IMU signal over `[t0_ns, t1_ns]`.
 ///
 /// The samples (strictly increasing timestamps) are read as a piecewise-linear
 /// signal: the values at `t0_ns` and `t1_ns` are linearly interpolated between
 /// their neighbouring samples, and each sub-interval between consecutive knots
-/// is integrated with the mean of its two end values (the midpoint of the
-/// linear signal). Works at any sample and frame rate.
+/// is integrated with the midpoint rule: the mean of its two end values (the
+/// signal at the midpoint), with the bias-corrected specific force rotated by
+/// half the step's rotation, `a' = Exp(ω̄ Δt/2)(ā − b_a) + b_a`, so that
+/// [`PreintegratedImu::integrate`] (which applies `ΔR_k` of the step's start,
+/// Forster's Euler scheme) rotates it with the midpoint rotation. This makes
+/// the velocity and position second-order accurate in the step (the plain
+/// Euler scheme is first-order: ~1 mm/s per second at 1 kHz in a slow wobble).
+/// Works at any sample and frame rate.
 ///
 /// Errors: `t1_ns <= t0_ns`; no sample at or before `t0_ns` or none at or after
 /// `t1_ns`; non-increasing timestamps or non-finite values inside the interval;
@@ -56,9 +62,18 @@ pub fn preintegrate_between(
             continue; // a knot coincides with an interval end
         }
         let dt_s = (tb - ta) as f64 * 1e-9;
-        pim.try_integrate(&((aa + ab) * 0.5), &((ga + gb) * 0.5), dt_s)?;
+        let gyro = (ga + gb) * 0.5;
+        let accel = midpoint_accel(&((aa + ab) * 0.5), &gyro, bias_hat, dt_s);
+        pim.try_integrate(&accel, &gyro, dt_s)?;
     }
     Ok(pim)
+}
+
+/// `Exp(ω Δt/2)(a − b_a) + b_a` with `ω` the bias-corrected rate: the specific
+/// force expressed in the step's start frame at the step's midpoint.
+fn midpoint_accel(accel: &Vec3, gyro: &Vec3, bias: &ImuBias, dt_s: f64) -> Vec3 {
+    let half_step = So3::exp(&((gyro - bias.gyro_radps) * (0.5 * dt_s)));
+    half_step * (accel - bias.accel_mps2) + bias.accel_mps2
 }
 
 /// Strictly increasing, finite samples; `offset` is the window's index in the input.
