@@ -112,13 +112,12 @@ fn rotation_at(t: f64) -> (So3, Vec3) {
     (So3::exp(&phi), so3_right_jacobian(&phi) * dphi)
 }
 
+/// A scalar signal `(timestamp_ns, value)`.
+type Signal = Vec<(i64, f64)>;
+
 /// Gyro angular speed at 100 Hz (IMU clock) and frame angular speed at
 /// `frame_rate_hz` from noisy frame rotations stamped `offset_s` late.
-fn speed_signals(
-    frame_rate_hz: f64,
-    offset_s: f64,
-    seed: u64,
-) -> (Vec<(i64, f64)>, Vec<(i64, f64)>) {
+fn speed_signals(frame_rate_hz: f64, offset_s: f64, seed: u64) -> (Signal, Signal) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let gyro_noise = Normal::new(0.0, 1.5e-3).expect("sigma");
     let gyro: Vec<(i64, f64)> = (0..3000)
