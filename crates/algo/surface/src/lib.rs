@@ -9,9 +9,13 @@
 //! | [`tsdf`] | [`TsdfVolume`]: sparse-block TSDF fusion of posed depth frames (weights by depth and viewing angle, colour), mesh extraction |
 //! | [`metrics`] | [`surface_metrics`]: accuracy, completeness, Chamfer, p95 and threshold fractions in a ball; [`visible_triangles`]: what the cameras could see |
 //! | [`triangle_bvh`] | [`TriangleBvh`]: exact closest point and first ray hit on a mesh |
+//! | [`ear_region`] | [`estimate_ear_region`]: the ear ball from where the cameras aim |
+//! | [`ear_model`] | [`ear_model`]: crop, card removal, largest component, spikes, Taubin smoothing, hole filling |
 //! | [`error`] | [`SurfaceError`]: invalid input |
 #![deny(missing_docs)]
 
+pub mod ear_model;
+pub mod ear_region;
 pub mod error;
 mod fast_hash;
 pub mod marching_cubes;
@@ -22,6 +26,8 @@ pub(crate) mod topology;
 pub mod triangle_bvh;
 pub mod tsdf;
 
+pub use ear_model::{EarModelConfig, EarModelReport, EarModelResult, ear_model};
+pub use ear_region::{EarRegion, estimate_ear_region};
 pub use error::SurfaceError;
 pub use marching_cubes::marching_cubes_dense;
 pub use metrics::{

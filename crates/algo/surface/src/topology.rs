@@ -1,4 +1,3 @@
-#![allow(dead_code)] // the clean-up steps that use all of these are being written
 //! Mesh topology helpers: edge use counts, boundary loops, connected
 //! components. Used by the mesh clean-up and by the tests (watertightness and
 //! orientation of marching cubes output).
@@ -23,6 +22,7 @@ pub(crate) fn directed_edge_counts(mesh: &TriangleMesh) -> IntMap<u64, u32> {
 
 /// Summary of a mesh's edge structure.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg(test)]
 pub(crate) struct EdgeReport {
     /// Undirected edges used by exactly one triangle.
     pub boundary_edges: usize,
@@ -32,6 +32,7 @@ pub(crate) struct EdgeReport {
     pub misoriented_edges: usize,
 }
 
+#[cfg(test)]
 impl EdgeReport {
     /// Closed, edge-manifold and consistently oriented.
     pub fn watertight_oriented(&self) -> bool {
@@ -40,6 +41,7 @@ impl EdgeReport {
 }
 
 /// Counts boundary, non-manifold and mis-oriented edges.
+#[cfg(test)]
 pub(crate) fn edge_report(mesh: &TriangleMesh) -> EdgeReport {
     let directed = directed_edge_counts(mesh);
     let mut report = EdgeReport {

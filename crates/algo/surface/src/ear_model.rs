@@ -1,0 +1,114 @@
+//! The ear model: from a fused scan mesh to a clean, smooth surface of the
+//! ear alone (what the paper did by hand in MeshLab and MeshMixer, §4.3).
+//!
+//! [`ear_model`] runs the named steps in order: crop to the ear ball, remove
+//! the feature card (plane + colour), keep the largest component, remove
+//! spikes, Taubin-smooth (no shrinking), fill small holes.
+
+mod card;
+mod config;
+mod fill_holes;
+mod spikes;
+mod taubin;
+
+pub use config::{EarModelConfig, EarModelReport, EarModelResult};
+pub use fill_holes::fill_small_holes;
+pub use taubin::taubin_smooth;
+
+use crate::ear_region::EarRegion;
+use crate::error::SurfaceError;
+use crate::topology::{select_triangles, triangle_components};
+use f2e_geom::TriangleMesh;
+
+/// Isolates, cleans, smooths and closes the ear in `mesh` (world frame).
+pub fn ear_model(
+    mesh: &TriangleMesh,
+    region: &EarRegion,
+    config: &EarModelConfig,
+) -> Result<EarModelResult, SurfaceError> {
+    config.validate()?;
+    mesh.validate()
+        .map_err(|e| SurfaceError::OutOfRange(format!("input mesh: {e}")))?;
+    let mut report = EarModelReport {
+        input_triangles: mesh.triangles.len(),
+        ..EarModelReport::default()
+    };
+    let cropped = crop_to_ball(
+        mesh,
+        region,
+        config.crop_radius_m.unwrap_or(region.radius_m),
+    );
+    report.cropped_triangles = cropped.triangles.len();
+    let (no_card, card) = if config.remove_card {
+        card::remove_card(&cropped, config)
+    } else {
+        (cropped, None)
+    };
+    report.card = card;
+    let largest = keep_largest_component(&no_card, &mut report);
+    let (despiked, spikes) =
+        spikes::remove_spikes(&largest, config.spike_factor, config.spike_passes);
+    report.spike_vertices_removed = spikes;
+    let mut smooth = despiked;
+    taubin_smooth(
+        &mut smooth,
+        config.taubin_iterations,
+        config.taubin_lambda,
+        config.taubin_mu,
+    );
+    let (mut filled, filled_count, open_count) =
+        fill_small_holes(&smooth, config.max_hole_perimeter_m);
+    report.holes_filled = filled_count;
+    report.boundary_loops_left = open_count;
+    if filled.triangles.is_empty() {
+        return Err(SurfaceError::NotEnoughInput(format!(
+            "no surface left inside the {:.1} mm ear ball around {:?}",
+            1e3 * config.crop_radius_m.unwrap_or(region.radius_m),
+            region.center_in_world
+        )));
+    }
+    filled.compute_vertex_normals();
+    report.output_triangles = filled.triangles.len();
+    report.area_m2 = filled.area_m2();
+    Ok(EarModelResult {
+        mesh: filled,
+        report,
+    })
+}
+
+/// Triangles with all corners inside the ball.
+fn crop_to_ball(mesh: &TriangleMesh, region: &EarRegion, radius_m: f64) -> TriangleMesh {
+    let inside: Vec<bool> = mesh
+        .vertices
+        .iter()
+        .map(|p| (p - region.center_in_world).norm() <= radius_m)
+        .collect();
+    let keep: Vec<bool> = mesh
+        .triangles
+        .iter()
+        .map(|t| t.iter().all(|&v| inside[v as usize]))
+        .collect();
+    select_triangles(mesh, &keep)
+}
+
+/// The component with the largest area.
+fn keep_largest_component(mesh: &TriangleMesh, report: &mut EarModelReport) -> TriangleMesh {
+    let (labels, count) = triangle_components(mesh);
+    report.components_removed = count.saturating_sub(1);
+    if count <= 1 {
+        return mesh.clone();
+    }
+    let mut area = vec![0.0; count];
+    for (t, &l) in labels.iter().enumerate() {
+        let [a, b, c] = mesh.triangle_vertices(t);
+        area[l as usize] += 0.5 * (b - a).cross(&(c - a)).norm();
+    }
+    let best = (0..count)
+        .max_by(|&a, &b| area[a].total_cmp(&area[b]))
+        .unwrap_or(0) as u32;
+    let keep: Vec<bool> = labels.iter().map(|&l| l == best).collect();
+    select_triangles(mesh, &keep)
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,118 @@
+//! Removing the feature card: the largest plane among the cropped vertices
+//! (RANSAC), accepted as the card only if enough vertices lie on it and they
+//! are unsaturated (the card is printed black on white, skin is not).
+
+use super::config::{CardPlane, EarModelConfig};
+use crate::topology::select_triangles;
+use f2e_geom::{TriangleMesh, Vec3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Vertices scored per RANSAC hypothesis, at most.
+const MAX_SCORED_VERTICES: usize = 20_000;
+
+fn saturation(c: &[f32; 3]) -> f32 {
+    let max = c[0].max(c[1]).max(c[2]);
+    let min = c[0].min(c[1]).min(c[2]);
+    if max <= 0.0 { 0.0 } else { (max - min) / max }
+}
+
+/// The mesh without the card, and the card plane if one was found.
+pub(crate) fn remove_card(
+    mesh: &TriangleMesh,
+    config: &EarModelConfig,
+) -> (TriangleMesh, Option<CardPlane>) {
+    let Some((normal, offset)) = find_card_plane(mesh, config) else {
+        return (mesh.clone(), None);
+    };
+    let tol = config.card_plane_tolerance_m;
+    let on_card: Vec<bool> = mesh
+        .vertices
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            (normal.dot(p) - offset).abs() <= tol
+                && mesh
+                    .colors
+                    .as_ref()
+                    .is_none_or(|c| saturation(&c[i]) <= config.card_max_saturation)
+        })
+        .collect();
+    let keep: Vec<bool> = mesh
+        .triangles
+        .iter()
+        .map(|t| t.iter().filter(|&&v| on_card[v as usize]).count() < 2)
+        .collect();
+    let removed = on_card.iter().filter(|&&c| c).count();
+    (
+        select_triangles(mesh, &keep),
+        Some(CardPlane {
+            normal_in_world: normal,
+            offset_m: offset,
+            vertices_removed: removed,
+        }),
+    )
+}
+
+/// RANSAC for the dominant plane, then the card test.
+fn find_card_plane(mesh: &TriangleMesh, config: &EarModelConfig) -> Option<(Vec3, f64)> {
+    let n = mesh.vertices.len();
+    if n < 3 {
+        return None;
+    }
+    let step = n.div_ceil(MAX_SCORED_VERTICES);
+    let scored: Vec<usize> = (0..n).step_by(step).collect();
+    let tol = config.card_plane_tolerance_m;
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let mut best: Option<(usize, Vec3, f64)> = None;
+    for _ in 0..config.card_ransac_iterations {
+        let [a, b, c] = [0; 3].map(|_| mesh.vertices[scored[rng.random_range(0..scored.len())]]);
+        let Some(normal) = (b - a).cross(&(c - a)).try_normalize(1e-18) else {
+            continue;
+        };
+        let offset = normal.dot(&a);
+        let count = scored
+            .iter()
+            .filter(|&&i| (normal.dot(&mesh.vertices[i]) - offset).abs() <= tol)
+            .count();
+        if best.is_none_or(|(bc, _, _)| count > bc) {
+            best = Some((count, normal, offset));
+        }
+    }
+    let (count, normal, offset) = best?;
+    if (count as f64) < config.card_min_vertex_fraction * scored.len() as f64 {
+        return None;
+    }
+    let inliers: Vec<usize> = (0..n)
+        .filter(|&i| (normal.dot(&mesh.vertices[i]) - offset).abs() <= tol)
+        .collect();
+    if let Some(colors) = &mesh.colors {
+        let mut sats: Vec<f32> = inliers.iter().map(|&i| saturation(&colors[i])).collect();
+        let mid = sats.len() / 2;
+        let (_, median, _) = sats.select_nth_unstable_by(mid, f32::total_cmp);
+        if *median > config.card_max_saturation {
+            return None;
+        }
+    }
+    refine_plane(mesh, &inliers).or(Some((normal, offset)))
+}
+
+/// Least-squares plane (PCA) through the inliers.
+fn refine_plane(mesh: &TriangleMesh, inliers: &[usize]) -> Option<(Vec3, f64)> {
+    if inliers.len() < 3 {
+        return None;
+    }
+    let mean = inliers.iter().map(|&i| mesh.vertices[i]).sum::<Vec3>() / inliers.len() as f64;
+    let cov = inliers.iter().fold(f2e_geom::Mat3::zeros(), |acc, &i| {
+        let d = mesh.vertices[i] - mean;
+        acc + d * d.transpose()
+    });
+    let eig = cov.symmetric_eigen();
+    let k = eig.eigenvalues.imin();
+    let normal = eig
+        .eigenvectors
+        .column(k)
+        .into_owned()
+        .try_normalize(1e-18)?;
+    Some((normal, normal.dot(&mean)))
+}
