@@ -1,7 +1,8 @@
 //! Self-calibration the real recordings need, since they ship none.
 //!
 //! * [`camera_imu_rotation`]: `imu_from_camera` from paired relative rotations
-//!   (registration vs gyro), closed form with robust re-weighting.
+//!   (registration vs gyro), closed form with robust re-weighting;
+//!   [`camera_imu_rotation_and_gyro_bias`] also estimates the gyro bias.
 //! * [`estimate_time_offset`]: the delay between two scalar signals sampled at
 //!   different rates (angular speed from the gyro vs from frames or the arm).
 //! * [`angular_speed_from_gyro`], [`angular_speed_from_rotations`]: the scalar
@@ -9,12 +10,14 @@
 
 mod angular_speed;
 mod camera_imu_rotation;
+mod camera_imu_rotation_bias;
 mod time_offset;
 
 pub use angular_speed::{angular_speed_from_gyro, angular_speed_from_rotations};
 pub use camera_imu_rotation::{
     CameraImuRotationConfig, CameraImuRotationReport, camera_imu_rotation, camera_imu_rotation_with,
 };
+pub use camera_imu_rotation_bias::camera_imu_rotation_and_gyro_bias;
 pub use time_offset::{
     TimeOffset, TimeOffsetConfig, estimate_time_offset, estimate_time_offset_with,
 };

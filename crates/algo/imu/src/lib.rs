@@ -37,7 +37,8 @@ pub use bias_walk::{BiasRandomWalkResidual, bias_random_walk_residual};
 pub use calibration::{
     CameraImuRotationConfig, CameraImuRotationReport, TimeOffset, TimeOffsetConfig,
     angular_speed_from_gyro, angular_speed_from_rotations, camera_imu_rotation,
-    camera_imu_rotation_with, estimate_time_offset, estimate_time_offset_with,
+    camera_imu_rotation_and_gyro_bias, camera_imu_rotation_with, estimate_time_offset,
+    estimate_time_offset_with,
 };
 pub use error::ImuError;
 pub use factor::{ImuFactorResidual, ImuResidual, imu_residual};

@@ -11,13 +11,54 @@ use f2e_geom::{Se3, So3, Vec3};
 #[allow(clippy::approx_constant)] // deliberately the URDF's truncated value
 pub const URDF_PI: f64 = 3.14159265359;
 
-/// Which arm.
+/// Which arm. Serialised as in `meta.json` (FORMAT.md): `"niryo-ned"`,
+/// `"niryo-ned2"`; [`RobotModel::from_name`] also accepts `ned`/`ned2` in
+/// any case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum RobotModel {
     /// Niryo Ned (One-successor, 2020).
+    #[serde(rename = "niryo-ned", alias = "ned", alias = "Ned")]
     Ned,
     /// Niryo Ned2 (2021).
+    #[serde(rename = "niryo-ned2", alias = "ned2", alias = "Ned2")]
     Ned2,
+}
+
+impl RobotModel {
+    /// The canonical name, as in `meta.json`: `"niryo-ned"` or `"niryo-ned2"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            RobotModel::Ned => "niryo-ned",
+            RobotModel::Ned2 => "niryo-ned2",
+        }
+    }
+
+    /// Parses `niryo-ned`, `niryo_ned`, `ned` (and the same for Ned2), in any case.
+    pub fn from_name(name: &str) -> Option<Self> {
+        let lower = name.trim().to_ascii_lowercase().replace('_', "-");
+        match lower.strip_prefix("niryo-").unwrap_or(&lower) {
+            "ned" => Some(RobotModel::Ned),
+            "ned2" => Some(RobotModel::Ned2),
+            _ => None,
+        }
+    }
+}
+
+impl std::str::FromStr for RobotModel {
+    type Err = crate::RobotError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::from_name(s).ok_or_else(|| {
+            crate::RobotError::InvalidParameter(format!(
+                "unknown robot model {s:?} (expected niryo-ned or niryo-ned2)"
+            ))
+        })
+    }
+}
+
+impl std::fmt::Display for RobotModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// A link of the chain; `Tool` (`tool_link`, the TCP without tool offset) is

@@ -247,3 +247,22 @@ fn ik_rejects_non_finite_input() {
             .is_err()
     );
 }
+
+#[test]
+fn model_names_round_trip() {
+    for m in [RobotModel::Ned, RobotModel::Ned2] {
+        assert_eq!(RobotModel::from_name(m.name()), Some(m));
+        let json = serde_json::to_string(&m).expect("serialises");
+        assert_eq!(json, format!("\"{}\"", m.name()));
+        assert_eq!(
+            serde_json::from_str::<RobotModel>(&json).expect("parses"),
+            m
+        );
+    }
+    assert_eq!(
+        "NED2".parse::<RobotModel>().expect("parses"),
+        RobotModel::Ned2
+    );
+    assert_eq!(RobotModel::from_name("niryo_ned"), Some(RobotModel::Ned));
+    assert!("ur5".parse::<RobotModel>().is_err());
+}
