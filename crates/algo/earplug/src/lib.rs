@@ -1,1 +1,37 @@
-//! The personalised earplug and its casting mould, built in a signed-distance grid from the ear model.
+//! # f2e_earplug: the printable earplug and its casting mould
+//!
+//! Built in signed-distance grids, so every solid is watertight by
+//! construction, and checked with [`f2e_geom::mesh_checks::check_mesh`] before
+//! it is returned (a failing solid is an error, never a silent output).
+//! Nothing here does I/O.
+//!
+//! | module | what it holds |
+//! | --- | --- |
+//! | [`anatomy`] | [`detect_anatomy`]: canal entrance and axis, concha bowl, faceplate level of an ear model |
+//! | [`earplug`] | [`build_earplug`] with [`EarplugConfig`] / [`EarplugResult`]: the plug solid (fit allowance, tapered canal tip, vent, pull tab) |
+//! | [`mould`] | [`build_mould`] with [`MouldConfig`] / [`MouldResult`]: a two-part casting mould with keys, sprue and vents |
+//! | [`bvh`] | [`TriangleBvh`]: closest point, pseudonormal signed distance and ray hits on a triangle mesh |
+//! | [`closest_point_triangle`] | closest point on one triangle and its feature |
+//! | [`sdf_grid`] | [`SdfGrid`]: dense sampling, connected-component selection, marching-cubes extraction |
+//! | [`primitives`] | capsule, cylinder, box and half-space distances |
+//! | [`wall_thickness`] | inward ray-cast wall thickness |
+//! | [`error`] | [`EarplugError`] |
+#![deny(missing_docs)]
+
+pub mod anatomy;
+pub mod bvh;
+pub mod closest_point_triangle;
+pub mod earplug;
+pub mod error;
+pub mod mould;
+pub mod primitives;
+pub mod sdf_grid;
+pub mod wall_thickness;
+
+pub use anatomy::{EarAnatomy, EarHint, detect_anatomy};
+pub use bvh::TriangleBvh;
+pub use earplug::{EarplugConfig, EarplugResult, build_earplug};
+pub use error::EarplugError;
+pub use f2e_geom::mesh_checks::{MeshReport, check_mesh};
+pub use mould::{MouldConfig, MouldResult, build_mould};
+pub use sdf_grid::SdfGrid;

@@ -1,0 +1,359 @@
+//! Finding the concha bowl and the canal entrance on an ear model.
+//!
+//! The ear model is an open surface with normals from skin into air. Steps:
+//! 1. a rough frame: the hint, or the area-weighted centroid and mean normal;
+//! 2. the deepest point (along -outward) near the centre is inside the canal;
+//! 3. the canal: 1 mm slices along the axis, outward from the deepest point;
+//!    while a slice is a narrow ring it is canal; its centroids give the axis
+//!    (line fit) and their radii the canal radius; the first slice that widens
+//!    is the entrance (the canal aperture);
+//! 4. the concha: the rim height in 24 directions around the entrance (the
+//!    highest skin in each sector); a low quantile of those heights is the
+//!    faceplate level, and the skin below it connected to the canal is the
+//!    bowl, whose centroid at faceplate level is the concha centre.
+//!
+//! This follows the "align to a canal-axis frame, keep the concha and the canal
+//! to the first bend, trim with an aperture plane" recipe of earmould design
+//! (see `domain-facts.md` §5).
+
+use f2e_geom::{TriangleMesh, Vec3};
+
+use crate::error::EarplugError;
+
+/// A rough placement of the ear, e.g. from the capture set-up.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EarHint {
+    /// Roughly the centre of the ear (within ~10 mm), m.
+    pub ear_center: Vec3,
+    /// Roughly the direction out of the head through the ear (unit).
+    pub outward: Vec3,
+}
+
+/// The landmarks the earplug is built from (all in the ear mesh's frame).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EarAnatomy {
+    /// Centre of the canal aperture (where the canal meets the concha), m.
+    pub canal_entrance: Vec3,
+    /// Unit canal direction, into the head.
+    pub canal_axis: Vec3,
+    /// Mean radius of the canal as scanned, m.
+    pub canal_radius_m: f64,
+    /// How far past the entrance the scan saw the canal, m.
+    pub canal_seen_depth_m: f64,
+    /// Centre of the concha opening, on the faceplate plane, m.
+    pub concha_center: Vec3,
+    /// Radius of the concha bowl around `concha_center` (90th percentile), m.
+    pub concha_radius_m: f64,
+    /// Unit direction out of the head (faceplate normal).
+    pub outward: Vec3,
+}
+
+/// Radius around the centre searched for the ear, m.
+const SEARCH_RADIUS_M: f64 = 30e-3;
+/// Lateral radius around the centre searched for the canal, m.
+const CANAL_SEARCH_M: f64 = 15e-3;
+/// Slice thickness along the canal, m.
+const SLICE_M: f64 = 1e-3;
+/// Points farther than this from the axis do not belong to a canal slice, m.
+const CANAL_MAX_RADIUS_M: f64 = 8e-3;
+/// A slice wider than this factor times the canal radius is the entrance.
+const ENTRANCE_WIDENING: f64 = 1.45;
+/// Slices skipped at the deep end (the canal's closing cap or ragged boundary).
+const SKIP_DEEP_SLICES: usize = 2;
+/// Quantile of the per-direction rim heights used as the faceplate level.
+const RIM_QUANTILE: f64 = 0.35;
+/// Lowest faceplate level above the entrance, m.
+const MIN_CONCHA_DEPTH_M: f64 = 2.5e-3;
+/// Largest accepted concha radius, m.
+const MAX_CONCHA_RADIUS_M: f64 = 14e-3;
+
+/// Finds the canal entrance and axis and the concha of `ear` (metres, normals
+/// skin to air). Without a hint the centroid and mean normal stand in.
+pub fn detect_anatomy(
+    ear: &TriangleMesh,
+    hint: Option<&EarHint>,
+) -> Result<EarAnatomy, EarplugError> {
+    ear.validate()
+        .map_err(|e| EarplugError::InvalidMesh(e.to_string()))?;
+    if ear.triangles.is_empty() {
+        return Err(EarplugError::InvalidMesh(
+            "the ear mesh has no triangles".into(),
+        ));
+    }
+    let (center, outward) = rough_frame(ear, hint)?;
+    let near: Vec<usize> = (0..ear.vertices.len())
+        .filter(|&i| (ear.vertices[i] - center).norm() < SEARCH_RADIUS_M)
+        .collect();
+    let height = |p: &Vec3| (p - center).dot(&outward);
+    let lateral = |p: &Vec3| ((p - center) - outward * height(p)).norm();
+    let deepest = near
+        .iter()
+        .copied()
+        .filter(|&i| lateral(&ear.vertices[i]) < CANAL_SEARCH_M)
+        .min_by(|&a, &b| height(&ear.vertices[a]).total_cmp(&height(&ear.vertices[b])))
+        .ok_or_else(|| EarplugError::AnatomyNotFound("no surface near the ear centre".into()))?;
+    let points: Vec<Vec3> = near.iter().map(|&i| ear.vertices[i]).collect();
+    let canal = fit_canal(&points, &ear.vertices[deepest], &outward)?;
+    let concha = fit_concha(ear, &canal, &outward, deepest)?;
+    Ok(EarAnatomy {
+        canal_entrance: canal.entrance,
+        canal_axis: canal.axis,
+        canal_radius_m: canal.radius_m,
+        canal_seen_depth_m: canal.seen_depth_m,
+        concha_center: concha.0,
+        concha_radius_m: concha.1,
+        outward,
+    })
+}
+
+fn rough_frame(ear: &TriangleMesh, hint: Option<&EarHint>) -> Result<(Vec3, Vec3), EarplugError> {
+    if let Some(h) = hint {
+        let n = h.outward.norm();
+        if !(n.is_finite() && n > 0.0 && h.ear_center.iter().all(|x| x.is_finite())) {
+            return Err(EarplugError::InvalidConfig(
+                "ear hint must be finite with a non-zero outward".into(),
+            ));
+        }
+        return Ok((h.ear_center, h.outward / n));
+    }
+    let mut area_sum = 0.0;
+    let mut centroid = Vec3::zeros();
+    let mut normal = Vec3::zeros();
+    for t in 0..ear.triangles.len() {
+        let [a, b, c] = ear.triangle_vertices(t);
+        let n2 = (b - a).cross(&(c - a));
+        let area = 0.5 * n2.norm();
+        area_sum += area;
+        centroid += (a + b + c) / 3.0 * area;
+        normal += n2;
+    }
+    if area_sum <= 0.0 || normal.norm() <= 0.0 {
+        return Err(EarplugError::AnatomyNotFound(
+            "the ear mesh has no area or no net normal".into(),
+        ));
+    }
+    Ok((centroid / area_sum, normal.normalize()))
+}
+
+struct Canal {
+    entrance: Vec3,
+    axis: Vec3,
+    radius_m: f64,
+    seen_depth_m: f64,
+}
+
+/// One slice of the canal: centroid and radius statistics.
+struct Slice {
+    centroid: Vec3,
+    median_radius_m: f64,
+    p80_radius_m: f64,
+}
+
+fn slices(
+    points: &[Vec3],
+    tip: &Vec3,
+    axis: &Vec3,
+    line_point: &Vec3,
+    n: usize,
+) -> Vec<Option<Slice>> {
+    (0..n)
+        .map(|k| {
+            let (mut sum, mut radii) = (Vec3::zeros(), Vec::new());
+            for p in points {
+                let back = -(p - tip).dot(axis);
+                if back < k as f64 * SLICE_M || back >= (k + 1) as f64 * SLICE_M {
+                    continue;
+                }
+                let rel = p - line_point;
+                let r = (rel - axis * rel.dot(axis)).norm();
+                if r < CANAL_MAX_RADIUS_M {
+                    sum += p;
+                    radii.push(r);
+                }
+            }
+            if radii.len() < 6 {
+                return None;
+            }
+            radii.sort_by(f64::total_cmp);
+            Some(Slice {
+                centroid: sum / radii.len() as f64,
+                median_radius_m: radii[radii.len() / 2],
+                p80_radius_m: radii[radii.len() * 4 / 5],
+            })
+        })
+        .collect()
+}
+
+/// The canal slices (index, slice) from the deep end outward until the ring
+/// widens, and the index of the first widened slice (the entrance).
+fn tube_slices(s: &[Option<Slice>]) -> (Vec<(usize, &Slice)>, Option<usize>) {
+    let mut tube: Vec<(usize, &Slice)> = Vec::new();
+    for (k, sl) in s.iter().enumerate().skip(SKIP_DEEP_SLICES) {
+        let Some(sl) = sl else { return (tube, Some(k)) };
+        if tube.len() >= 2 {
+            let mut radii: Vec<f64> = tube.iter().map(|(_, t)| t.median_radius_m).collect();
+            radii.sort_by(f64::total_cmp);
+            if sl.p80_radius_m > ENTRANCE_WIDENING * radii[radii.len() / 2] {
+                return (tube, Some(k));
+            }
+        }
+        tube.push((k, sl));
+    }
+    (tube, None)
+}
+
+fn fit_canal(points: &[Vec3], tip: &Vec3, outward: &Vec3) -> Result<Canal, EarplugError> {
+    let n_slices = (2.0 * CANAL_SEARCH_M / SLICE_M) as usize;
+    let mut axis = -outward;
+    // Start the line at the centroid of the deepest 3 mm (the canal end).
+    let deep: Vec<&Vec3> = points
+        .iter()
+        .filter(|p| {
+            let rel = *p - tip;
+            let h = rel.dot(outward);
+            h < 3e-3 && (rel - outward * h).norm() < CANAL_MAX_RADIUS_M
+        })
+        .collect();
+    let mut line_point = deep.iter().copied().sum::<Vec3>() / deep.len().max(1) as f64;
+    let mut result = None;
+    for _ in 0..5 {
+        let s = slices(points, tip, &axis, &line_point, n_slices);
+        let (tube, entrance_k) = tube_slices(&s);
+        if tube.len() < 2 {
+            return Err(EarplugError::AnatomyNotFound(
+                "the canal is too short to see".into(),
+            ));
+        }
+        let centroids: Vec<Vec3> = tube.iter().take(10).map(|(_, t)| t.centroid).collect();
+        let mean = centroids.iter().sum::<Vec3>() / centroids.len() as f64;
+        if centroids.len() >= 3 {
+            let mut cov = nalgebra::Matrix3::zeros();
+            for c in &centroids {
+                let d = c - mean;
+                cov += d * d.transpose();
+            }
+            let eig = cov.symmetric_eigen();
+            let dir: Vec3 = eig.eigenvectors.column(eig.eigenvalues.imax()).into_owned();
+            let dir = if dir.dot(outward) > 0.0 { -dir } else { dir };
+            // Accept only plausible axes (within 60 degrees of into-the-head).
+            if dir.dot(&-outward) > 0.5 {
+                axis = dir.normalize();
+            }
+        }
+        line_point = mean;
+        let Some(entrance_k) = entrance_k else {
+            result = None;
+            continue;
+        };
+        let mut radii: Vec<f64> = tube.iter().map(|(_, t)| t.median_radius_m).collect();
+        radii.sort_by(f64::total_cmp);
+        let radius_m = radii[radii.len() / 2];
+        let back = entrance_k as f64 * SLICE_M;
+        let tip_on_axis = line_point + axis * (tip - line_point).dot(&axis);
+        result = Some(Canal {
+            entrance: tip_on_axis - axis * back,
+            axis,
+            radius_m,
+            seen_depth_m: back,
+        });
+    }
+    result.ok_or_else(|| {
+        EarplugError::AnatomyNotFound(
+            "no canal: the deepest region does not open into a wider bowl".into(),
+        )
+    })
+}
+
+/// The concha centre (on the faceplate plane) and radius.
+fn fit_concha(
+    ear: &TriangleMesh,
+    canal: &Canal,
+    outward: &Vec3,
+    deepest: usize,
+) -> Result<(Vec3, f64), EarplugError> {
+    let origin = canal.entrance;
+    let height = |p: &Vec3| (p - origin).dot(outward);
+    let (e1, e2) = orthonormal_pair(outward);
+    let sectors = 24usize;
+    let mut rim = vec![f64::NEG_INFINITY; sectors];
+    for p in &ear.vertices {
+        let rel = p - origin;
+        let (x, y) = (rel.dot(&e1), rel.dot(&e2));
+        let r = x.hypot(y);
+        if r < canal.radius_m || r > CANAL_SEARCH_M {
+            continue;
+        }
+        let angle = y.atan2(x) + std::f64::consts::PI;
+        let s = ((angle / (2.0 * std::f64::consts::PI) * sectors as f64) as usize).min(sectors - 1);
+        rim[s] = rim[s].max(height(p));
+    }
+    let mut rims: Vec<f64> = rim.into_iter().filter(|h| h.is_finite()).collect();
+    if rims.len() < sectors / 2 {
+        return Err(EarplugError::AnatomyNotFound(
+            "no concha rim around the canal entrance".into(),
+        ));
+    }
+    rims.sort_by(f64::total_cmp);
+    let face_h = rims[((rims.len() - 1) as f64 * RIM_QUANTILE) as usize].max(MIN_CONCHA_DEPTH_M);
+    // The bowl: skin below the faceplate, connected to the canal, within the search radius.
+    let mut adjacency: Vec<Vec<u32>> = vec![Vec::new(); ear.vertices.len()];
+    for t in &ear.triangles {
+        for k in 0..3 {
+            adjacency[t[k] as usize].push(t[(k + 1) % 3]);
+            adjacency[t[(k + 1) % 3] as usize].push(t[k]);
+        }
+    }
+    let in_bowl = |p: &Vec3| {
+        let rel = p - origin;
+        height(p) < face_h && (rel - outward * rel.dot(outward)).norm() < CANAL_SEARCH_M
+    };
+    let mut seen = vec![false; ear.vertices.len()];
+    let mut stack = vec![deepest];
+    seen[deepest] = true;
+    let (mut sum, mut count) = (Vec3::zeros(), 0usize);
+    let mut members = Vec::new();
+    while let Some(i) = stack.pop() {
+        let p = ear.vertices[i];
+        if height(&p) > -canal.radius_m {
+            sum += p;
+            count += 1;
+            members.push(p);
+        }
+        for &j in &adjacency[i] {
+            let j = j as usize;
+            if !seen[j] && in_bowl(&ear.vertices[j]) {
+                seen[j] = true;
+                stack.push(j);
+            }
+        }
+    }
+    if count < 10 {
+        return Err(EarplugError::AnatomyNotFound(
+            "no concha bowl around the canal entrance".into(),
+        ));
+    }
+    let c = sum / count as f64;
+    let center = c + outward * (face_h - height(&c));
+    let mut radii: Vec<f64> = members
+        .iter()
+        .map(|p| {
+            let rel = p - center;
+            (rel - outward * rel.dot(outward)).norm()
+        })
+        .collect();
+    radii.sort_by(f64::total_cmp);
+    let radius = radii[(radii.len() - 1) * 9 / 10].min(MAX_CONCHA_RADIUS_M);
+    Ok((center, radius))
+}
+
+/// Two unit vectors completing `n` to a right-handed orthonormal frame.
+pub(crate) fn orthonormal_pair(n: &Vec3) -> (Vec3, Vec3) {
+    let helper = if n.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
+    let e1 = n.cross(&helper).normalize();
+    let e2 = n.cross(&e1);
+    (e1, e2)
+}

@@ -1,0 +1,412 @@
+//! The earplug solid, built in a signed-distance grid so it is watertight by
+//! construction.
+//!
+//! The plug is the air next to the skin (the ear model's positive side),
+//! grown into the skin by the fit allowance, cut by the faceplate plane and
+//! limited to the concha bowl (a cylinder around the concha centre) and the
+//! canal (a tapered cylinder along the canal axis, as deep as configured and as
+//! the scan saw). A pull tab is added and a vent/sound bore subtracted:
+//!
+//! `plug = max(-(d_skin + fit), face, min(concha, canal))`, then
+//! `min(plug, tab)`, then `max(plug, -vent)`, the component holding the
+//! deepest interior sample, then marching cubes and the mesh checks.
+
+use f2e_geom::mesh_checks::{MeshReport, check_mesh};
+use f2e_geom::{TriangleMesh, Vec3};
+use rayon::prelude::*;
+
+use crate::anatomy::{EarAnatomy, orthonormal_pair};
+use crate::bvh::TriangleBvh;
+use crate::error::EarplugError;
+use crate::primitives::{capped_cylinder, capsule, half_space, segment_distance};
+use crate::sdf_grid::SdfGrid;
+use crate::wall_thickness::wall_thickness;
+
+/// Vertices closer than this to the faceplate plane belong to its rim band.
+const FACEPLATE_RIM_BAND_M: f64 = 1e-3;
+
+/// Earplug settings. All lengths in metres.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EarplugConfig {
+    /// Offset of the skin-contact surface into the skin (positive: tighter seal; negative: loose fit).
+    pub fit_allowance_m: f64,
+    /// How far the plug enters the canal past the entrance (capped by what the scan saw).
+    pub canal_length_m: f64,
+    /// Length of the tapered tip at the deep end of the canal part.
+    pub tip_taper_m: f64,
+    /// Tip radius as a fraction of the canal radius (the taper ends there).
+    pub tip_radius_ratio: f64,
+    /// The canal part stops this far short of the deepest scanned canal point.
+    pub canal_seen_margin_m: f64,
+    /// The canal bounding cylinder is this much wider than the measured canal (the skin bounds the plug).
+    pub canal_margin_m: f64,
+    /// Faceplate shift along the outward direction from the detected concha rim level.
+    pub faceplate_offset_m: f64,
+    /// Diameter of a vent / sound bore from the tip to the faceplate; `None` for a solid plug.
+    pub vent_diameter_m: Option<f64>,
+    /// Add a pull tab on the faceplate.
+    pub pull_tab: bool,
+    /// Pull-tab length out of the faceplate.
+    pub tab_length_m: f64,
+    /// Pull-tab radius.
+    pub tab_radius_m: f64,
+    /// Signed-distance grid spacing (surface accuracy is a fraction of it).
+    pub voxel_size_m: f64,
+}
+
+impl Default for EarplugConfig {
+    fn default() -> Self {
+        Self {
+            fit_allowance_m: 0.2e-3,
+            canal_length_m: 8e-3,
+            tip_taper_m: 2.5e-3,
+            tip_radius_ratio: 0.7,
+            canal_seen_margin_m: 0.5e-3,
+            canal_margin_m: 2e-3,
+            faceplate_offset_m: 0.0,
+            vent_diameter_m: Some(1.0e-3),
+            pull_tab: true,
+            tab_length_m: 5e-3,
+            tab_radius_m: 1.5e-3,
+            voxel_size_m: 0.2e-3,
+        }
+    }
+}
+
+impl EarplugConfig {
+    /// Checks every field is in its valid range.
+    pub fn validate(&self) -> Result<(), EarplugError> {
+        let bad = |what: &str, v: f64| {
+            EarplugError::InvalidConfig(format!("{what} = {v} is out of range"))
+        };
+        if !(self.fit_allowance_m.is_finite() && self.fit_allowance_m.abs() < 2e-3) {
+            return Err(bad("fit_allowance_m (|x| < 2 mm)", self.fit_allowance_m));
+        }
+        if !(self.canal_length_m.is_finite() && (0.0..=30e-3).contains(&self.canal_length_m)) {
+            return Err(bad("canal_length_m (0..30 mm)", self.canal_length_m));
+        }
+        if !(self.tip_taper_m.is_finite() && self.tip_taper_m >= 0.0) {
+            return Err(bad("tip_taper_m", self.tip_taper_m));
+        }
+        if !(self.tip_radius_ratio > 0.1 && self.tip_radius_ratio <= 1.0) {
+            return Err(bad("tip_radius_ratio (0.1..1)", self.tip_radius_ratio));
+        }
+        if !(self.voxel_size_m > 0.02e-3 && self.voxel_size_m <= 1e-3) {
+            return Err(bad("voxel_size_m (0.02..1 mm)", self.voxel_size_m));
+        }
+        if let Some(d) = self.vent_diameter_m
+            && !(d > 0.0 && d <= 4e-3)
+        {
+            return Err(bad("vent_diameter_m (0..4 mm)", d));
+        }
+        for (what, v) in [
+            ("canal_seen_margin_m", self.canal_seen_margin_m),
+            ("canal_margin_m", self.canal_margin_m),
+            ("tab_length_m", self.tab_length_m),
+            ("tab_radius_m", self.tab_radius_m),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(what, v));
+            }
+        }
+        if !self.faceplate_offset_m.is_finite() {
+            return Err(bad("faceplate_offset_m", self.faceplate_offset_m));
+        }
+        Ok(())
+    }
+}
+
+/// The earplug and what was measured on it.
+#[derive(Clone, Debug)]
+pub struct EarplugResult {
+    /// The solid, metres, outward triangles, passed the checks.
+    pub mesh: TriangleMesh,
+    /// The mesh checks (all passed).
+    pub checks: MeshReport,
+    /// Enclosed volume, m³.
+    pub volume_m3: f64,
+    /// Axis-aligned bounding size, m.
+    pub bounding_size_m: Vec3,
+    /// Measured depth of the plug past the canal entrance along the canal axis, m.
+    pub canal_length_m: f64,
+    /// Smallest wall thickness (inward ray from each vertex to the opposite
+    /// wall) away from the faceplate rim, m.
+    pub min_wall_thickness_m: f64,
+    /// Smallest thickness within the faceplate-rim band, where the faceplate
+    /// meets the skin at a grazing angle (a feather edge; small by nature), m.
+    pub faceplate_edge_min_thickness_m: f64,
+    /// Per vertex: whether it lies on the skin-contact surface.
+    pub skin_contact: Vec<bool>,
+    /// RMS of (signed distance to the input ear + fit allowance) over skin-contact vertices, m.
+    pub skin_fit_rms_m: f64,
+    /// Largest |signed distance to the input ear + fit allowance| over skin-contact vertices, m.
+    pub skin_fit_max_m: f64,
+    /// The anatomy it was built on.
+    pub anatomy: EarAnatomy,
+    /// Samples per axis of the grid.
+    pub grid_dims: [usize; 3],
+}
+
+/// The geometric pieces of the plug, derived once from anatomy and config.
+struct PlugLayout {
+    fit_m: f64,
+    face_point: Vec3,
+    outward: Vec3,
+    concha_bottom: Vec3,
+    concha_top: Vec3,
+    concha_radius_m: f64,
+    entrance: Vec3,
+    axis: Vec3,
+    canal_back_m: f64,
+    canal_length_m: f64,
+    canal_bound_m: f64,
+    tip_radius_m: f64,
+    /// The taper starts at the canal lumen (canal radius plus allowance), not the wider bound.
+    taper_start_radius_m: f64,
+    taper_m: f64,
+    tab: Option<(Vec3, Vec3, f64)>,
+    vent: Option<([Vec3; 3], f64)>,
+}
+
+impl PlugLayout {
+    fn new(anatomy: &EarAnatomy, config: &EarplugConfig) -> Self {
+        let n = anatomy.outward;
+        let face_point = anatomy.concha_center + n * config.faceplate_offset_m;
+        let depth = (face_point - anatomy.canal_entrance).dot(&n).max(0.0);
+        let concha_bottom = face_point - n * (depth + anatomy.canal_radius_m + 2e-3);
+        let canal_length_m = config
+            .canal_length_m
+            .min((anatomy.canal_seen_depth_m - config.canal_seen_margin_m).max(0.0));
+        let taper_m = config.tip_taper_m.min(canal_length_m);
+        let away = {
+            let v = anatomy.concha_center - anatomy.canal_entrance;
+            let v = v - n * v.dot(&n);
+            if v.norm() > 1e-4 {
+                v.normalize()
+            } else {
+                orthonormal_pair(&n).0
+            }
+        };
+        let tab = config.pull_tab.then(|| {
+            let base = face_point + away * (0.5 * anatomy.concha_radius_m).min(3e-3) - n * 1e-3;
+            (
+                base,
+                base + n * (config.tab_length_m + 1e-3),
+                config.tab_radius_m,
+            )
+        });
+        let vent = config.vent_diameter_m.map(|d| {
+            let tip = anatomy.canal_entrance + anatomy.canal_axis * (canal_length_m + 1e-3);
+            (
+                [tip, anatomy.canal_entrance, face_point + n * 1.5e-3],
+                0.5 * d,
+            )
+        });
+        Self {
+            fit_m: config.fit_allowance_m,
+            face_point,
+            outward: n,
+            concha_bottom,
+            concha_top: face_point + n * 1e-3,
+            concha_radius_m: anatomy.concha_radius_m,
+            entrance: anatomy.canal_entrance,
+            axis: anatomy.canal_axis,
+            canal_back_m: depth + 1e-3,
+            canal_length_m,
+            canal_bound_m: anatomy.canal_radius_m + config.canal_margin_m,
+            tip_radius_m: anatomy.canal_radius_m * config.tip_radius_ratio,
+            taper_start_radius_m: anatomy.canal_radius_m + config.fit_allowance_m.max(0.0),
+            taper_m,
+            tab,
+            vent,
+        }
+    }
+
+    /// Everything except the skin term (cheap; bounds the plug).
+    fn shape_terms(&self, p: &Vec3) -> (f64, f64, f64) {
+        let face = half_space(p, &self.face_point, &self.outward);
+        let concha = capped_cylinder(
+            p,
+            &self.concha_bottom,
+            &self.concha_top,
+            self.concha_radius_m,
+        );
+        let t = (p - self.entrance).dot(&self.axis);
+        let radial = ((p - self.entrance) - self.axis * t).norm();
+        let taper_start = self.canal_length_m - self.taper_m;
+        let bound = if t <= taper_start || self.taper_m <= 0.0 {
+            self.canal_bound_m
+        } else {
+            let s = ((t - taper_start) / self.taper_m).clamp(0.0, 1.0);
+            self.taper_start_radius_m + (self.tip_radius_m - self.taper_start_radius_m) * s
+        };
+        let canal = (radial - bound)
+            .max(t - self.canal_length_m)
+            .max(-(t + self.canal_back_m));
+        let tab = self
+            .tab
+            .map_or(f64::INFINITY, |(a, b, r)| capsule(p, &a, &b, r));
+        let vent = self.vent.as_ref().map_or(f64::INFINITY, |(path, r)| {
+            segment_distance(p, &path[0], &path[1]).min(segment_distance(p, &path[1], &path[2])) - r
+        });
+        (face.max(concha.min(canal)), tab, vent)
+    }
+
+    fn value(&self, p: &Vec3, skin_sd: impl Fn(&Vec3) -> f64) -> f64 {
+        let (body, tab, vent) = self.shape_terms(p);
+        let plug = if body > 4e-3 {
+            body
+        } else {
+            body.max(-(skin_sd(p) + self.fit_m))
+        };
+        plug.min(tab).max(-vent)
+    }
+
+    fn bounds(&self) -> (Vec3, Vec3) {
+        let mut pts = vec![
+            (self.concha_bottom, self.concha_radius_m),
+            (self.concha_top, self.concha_radius_m),
+            (
+                self.entrance - self.axis * self.canal_back_m,
+                self.canal_bound_m,
+            ),
+            (
+                self.entrance + self.axis * self.canal_length_m,
+                self.canal_bound_m,
+            ),
+        ];
+        if let Some((a, b, r)) = self.tab {
+            pts.push((a, r));
+            pts.push((b, r));
+        }
+        let lo = pts.iter().fold(Vec3::repeat(f64::INFINITY), |l, (p, r)| {
+            l.inf(&(p - Vec3::repeat(*r)))
+        });
+        let hi = pts
+            .iter()
+            .fold(Vec3::repeat(f64::NEG_INFINITY), |h, (p, r)| {
+                h.sup(&(p + Vec3::repeat(*r)))
+            });
+        (lo, hi)
+    }
+}
+
+/// Builds the earplug for `ear` (metres, normals skin to air) at `anatomy`.
+pub fn build_earplug(
+    ear: &TriangleMesh,
+    anatomy: &EarAnatomy,
+    config: &EarplugConfig,
+) -> Result<EarplugResult, EarplugError> {
+    config.validate()?;
+    ear.validate()
+        .map_err(|e| EarplugError::InvalidMesh(e.to_string()))?;
+    if ear.triangles.is_empty() {
+        return Err(EarplugError::InvalidMesh(
+            "the ear mesh has no triangles".into(),
+        ));
+    }
+    let bvh = TriangleBvh::new(ear);
+    let layout = PlugLayout::new(anatomy, config);
+    let skin_sd = |p: &Vec3| {
+        bvh.signed_distance(p, f64::INFINITY)
+            .unwrap_or(f64::INFINITY)
+    };
+    let (lo, hi) = layout.bounds();
+    let mut grid = SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| {
+        layout.value(p, skin_sd)
+    })?;
+    let seed = deepest_inside(&grid)
+        .ok_or_else(|| EarplugError::EmptySolid("no sample lies inside the plug".into()))?;
+    let kept = grid.keep_component(&seed);
+    tracing::debug!(dims = ?grid.dims, kept, "earplug grid");
+    let mut mesh = grid.extract()?;
+    let checks = check_mesh(&mesh);
+    if !checks.is_solid() {
+        return Err(EarplugError::ChecksFailed {
+            what: "earplug".into(),
+            failures: checks.failures(),
+        });
+    }
+    mesh.compute_vertex_normals();
+    let skin_contact = classify_skin_contact(&mesh, &layout, &skin_sd, config.voxel_size_m);
+    let fit_errors: Vec<f64> = mesh
+        .vertices
+        .par_iter()
+        .zip(&skin_contact)
+        .filter(|(_, c)| **c)
+        .map(|(v, _)| skin_sd(v) + config.fit_allowance_m)
+        .collect();
+    let skin_fit_rms_m = if fit_errors.is_empty() {
+        0.0
+    } else {
+        (fit_errors.iter().map(|e| e * e).sum::<f64>() / fit_errors.len() as f64).sqrt()
+    };
+    let skin_fit_max_m = fit_errors.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+    let (blo, bhi) = mesh.bounds().unwrap_or((Vec3::zeros(), Vec3::zeros()));
+    let canal_length_m = mesh
+        .vertices
+        .iter()
+        .map(|v| (v - anatomy.canal_entrance).dot(&anatomy.canal_axis))
+        .fold(0.0f64, f64::max);
+    // The faceplate meets the skin at a grazing angle along its rim: a feather
+    // edge, measured separately from the walls.
+    let near_rim: Vec<bool> = mesh
+        .vertices
+        .iter()
+        .map(|v| {
+            let h = (v - layout.face_point).dot(&layout.outward);
+            let tab = layout.shape_terms(v).1;
+            h.abs() < FACEPLATE_RIM_BAND_M && tab > config.voxel_size_m
+        })
+        .collect();
+    let walls: Vec<bool> = near_rim.iter().map(|r| !r).collect();
+    let min_hit = 0.5 * config.voxel_size_m;
+    let min_wall_thickness_m = wall_thickness(&mesh, min_hit, &walls).min_m;
+    let faceplate_edge_min_thickness_m = wall_thickness(&mesh, min_hit, &near_rim).min_m;
+    Ok(EarplugResult {
+        volume_m3: checks.volume_m3,
+        bounding_size_m: bhi - blo,
+        canal_length_m,
+        min_wall_thickness_m,
+        faceplate_edge_min_thickness_m,
+        skin_contact,
+        skin_fit_rms_m,
+        skin_fit_max_m,
+        anatomy: *anatomy,
+        grid_dims: grid.dims,
+        checks,
+        mesh,
+    })
+}
+
+fn deepest_inside(grid: &SdfGrid) -> Option<Vec3> {
+    let (i, v) = grid
+        .values
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))?;
+    if *v >= 0.0 {
+        return None;
+    }
+    let [nx, ny, _] = grid.dims;
+    Some(grid.position(i % nx, (i / nx) % ny, i / (nx * ny)))
+}
+
+/// A vertex is skin contact when the skin term is the active one there: its
+/// skin distance is at the allowance and every other term is clearly inside.
+fn classify_skin_contact(
+    mesh: &TriangleMesh,
+    layout: &PlugLayout,
+    skin_sd: &(impl Fn(&Vec3) -> f64 + Sync),
+    voxel_m: f64,
+) -> Vec<bool> {
+    mesh.vertices
+        .par_iter()
+        .map(|v| {
+            let (body, tab, vent) = layout.shape_terms(v);
+            let skin = -(skin_sd(v) + layout.fit_m);
+            skin.abs() < 0.5 * voxel_m && body < -voxel_m && tab > voxel_m && vent > voxel_m
+        })
+        .collect()
+}

@@ -1,0 +1,205 @@
+//! A dense signed-distance grid: sampling, component selection, extraction.
+//!
+//! Values are stored as `values[x + nx * (y + ny * z)]` at `origin +
+//! voxel_size_m * (x, y, z)`, inside negative, the layout
+//! [`f2e_surface::marching_cubes_dense`] takes. The border layer is forced
+//! positive before extraction so the mesh is closed by construction.
+
+use f2e_geom::{TriangleMesh, Vec3};
+use rayon::prelude::*;
+
+use crate::error::EarplugError;
+
+/// Grids larger than this many samples are refused (about 1.6 GB of f32).
+pub const MAX_GRID_SAMPLES: usize = 400_000_000;
+
+/// A dense grid of signed-distance samples.
+#[derive(Clone, Debug)]
+pub struct SdfGrid {
+    /// Samples per axis.
+    pub dims: [usize; 3],
+    /// Position of sample (0, 0, 0), m.
+    pub origin: Vec3,
+    /// Sample spacing, m.
+    pub voxel_size_m: f64,
+    /// Samples, inside negative, m.
+    pub values: Vec<f32>,
+}
+
+impl SdfGrid {
+    /// Samples `f` on a grid covering `[lo, hi]` plus `pad_voxels` on each side.
+    pub fn sample(
+        lo: &Vec3,
+        hi: &Vec3,
+        voxel_size_m: f64,
+        pad_voxels: usize,
+        f: impl Fn(&Vec3) -> f64 + Sync,
+    ) -> Result<Self, EarplugError> {
+        if !(voxel_size_m.is_finite() && voxel_size_m > 0.0) {
+            return Err(EarplugError::InvalidConfig(format!(
+                "voxel_size_m must be positive, got {voxel_size_m}"
+            )));
+        }
+        let pad = pad_voxels as f64 * voxel_size_m;
+        let origin = lo - Vec3::repeat(pad);
+        let extent = hi - lo + Vec3::repeat(2.0 * pad);
+        let dims = [0, 1, 2].map(|k| (extent[k] / voxel_size_m).ceil().max(1.0) as usize + 1);
+        let total = dims[0].saturating_mul(dims[1]).saturating_mul(dims[2]);
+        if total > MAX_GRID_SAMPLES || !extent.iter().all(|x| x.is_finite()) {
+            return Err(EarplugError::InvalidConfig(format!(
+                "grid of {dims:?} samples at {voxel_size_m} m is too large; raise voxel_size_m"
+            )));
+        }
+        let (nx, ny) = (dims[0], dims[1]);
+        let values: Vec<f32> = (0..total)
+            .into_par_iter()
+            .map(|i| {
+                let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
+                let p = origin + Vec3::new(x as f64, y as f64, z as f64) * voxel_size_m;
+                f(&p) as f32
+            })
+            .collect();
+        Ok(Self {
+            dims,
+            origin,
+            voxel_size_m,
+            values,
+        })
+    }
+
+    /// Position of sample `(x, y, z)`.
+    pub fn position(&self, x: usize, y: usize, z: usize) -> Vec3 {
+        self.origin + Vec3::new(x as f64, y as f64, z as f64) * self.voxel_size_m
+    }
+
+    /// The sample index nearest to `p`, if inside the grid.
+    pub fn nearest_index(&self, p: &Vec3) -> Option<usize> {
+        let q = (p - self.origin) / self.voxel_size_m;
+        let c = [0, 1, 2].map(|k| q[k].round());
+        if (0..3).any(|k| c[k] < 0.0 || c[k] >= self.dims[k] as f64) {
+            return None;
+        }
+        Some(c[0] as usize + self.dims[0] * (c[1] as usize + self.dims[1] * c[2] as usize))
+    }
+
+    /// Number of inside (negative) samples.
+    pub fn inside_count(&self) -> usize {
+        self.values.iter().filter(|&&v| v < 0.0).count()
+    }
+
+    /// Keeps only the inside samples 6-connected to `seed`; every other
+    /// inside sample becomes a small positive value. Returns how many inside
+    /// samples were kept (0 if `seed` is outside the grid or not inside).
+    pub fn keep_component(&mut self, seed: &Vec3) -> usize {
+        let Some(start) = self.nearest_index(seed) else {
+            return 0;
+        };
+        let start = self.nearest_inside(start).unwrap_or(start);
+        if self.values[start] >= 0.0 {
+            return 0;
+        }
+        let [nx, ny, nz] = self.dims;
+        let mut reached = vec![false; self.values.len()];
+        let mut stack = vec![start];
+        reached[start] = true;
+        let mut kept = 0;
+        while let Some(i) = stack.pop() {
+            kept += 1;
+            let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
+            let mut visit = |j: usize| {
+                if !reached[j] && self.values[j] < 0.0 {
+                    reached[j] = true;
+                    stack.push(j);
+                }
+            };
+            if x > 0 {
+                visit(i - 1);
+            }
+            if x + 1 < nx {
+                visit(i + 1);
+            }
+            if y > 0 {
+                visit(i - nx);
+            }
+            if y + 1 < ny {
+                visit(i + nx);
+            }
+            if z > 0 {
+                visit(i - nx * ny);
+            }
+            if z + 1 < nz {
+                visit(i + nx * ny);
+            }
+        }
+        let tiny = (0.5 * self.voxel_size_m) as f32;
+        for (v, r) in self.values.iter_mut().zip(&reached) {
+            if *v < 0.0 && !r {
+                *v = tiny;
+            }
+        }
+        kept
+    }
+
+    /// The inside sample nearest to `i` within a 5-voxel cube, if any.
+    fn nearest_inside(&self, i: usize) -> Option<usize> {
+        let [nx, ny, nz] = self.dims;
+        let (x, y, z) = (
+            (i % nx) as i64,
+            ((i / nx) % ny) as i64,
+            (i / (nx * ny)) as i64,
+        );
+        let mut best: Option<(i64, usize)> = None;
+        for dz in -5i64..=5 {
+            for dy in -5i64..=5 {
+                for dx in -5i64..=5 {
+                    let (a, b, c) = (x + dx, y + dy, z + dz);
+                    if a < 0 || b < 0 || c < 0 || a >= nx as i64 || b >= ny as i64 || c >= nz as i64
+                    {
+                        continue;
+                    }
+                    let j = a as usize + nx * (b as usize + ny * c as usize);
+                    let d2 = dx * dx + dy * dy + dz * dz;
+                    if self.values[j] < 0.0 && best.is_none_or(|(bd, _)| d2 < bd) {
+                        best = Some((d2, j));
+                    }
+                }
+            }
+        }
+        best.map(|(_, j)| j)
+    }
+
+    /// Forces the outermost layer of samples positive (closes the surface).
+    pub fn close_border(&mut self) {
+        let [nx, ny, nz] = self.dims;
+        let pos = self.voxel_size_m as f32;
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    if x == 0 || y == 0 || z == 0 || x + 1 == nx || y + 1 == ny || z + 1 == nz {
+                        let i = x + nx * (y + ny * z);
+                        self.values[i] = self.values[i].max(pos);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Extracts the zero level set as a closed, outward-oriented mesh.
+    pub fn extract(&mut self) -> Result<TriangleMesh, EarplugError> {
+        self.close_border();
+        // Exact zeros make coincident marching-cubes vertices; nudge them outward.
+        let nudge = (1e-6 * self.voxel_size_m) as f32;
+        for v in &mut self.values {
+            if *v == 0.0 {
+                *v = nudge;
+            }
+        }
+        Ok(f2e_surface::marching_cubes_dense(
+            &self.values,
+            self.dims,
+            self.origin,
+            self.voxel_size_m,
+            0.0,
+        )?)
+    }
+}

@@ -1,0 +1,109 @@
+//! A synthetic ear for tests: a pinna mound with a deep concha bowl and a
+//! canal tube closed by a cap, as the open skin surface (normals skin to air).
+#![allow(dead_code, clippy::unwrap_used)]
+
+use f2e_earplug::SdfGrid;
+use f2e_geom::{TriangleMesh, Vec3};
+
+/// Landmarks of the synthetic ear (ear frame: z out of the head).
+pub struct SyntheticEar {
+    pub mesh: TriangleMesh,
+    pub canal_entrance: Vec3,
+    pub canal_axis: Vec3,
+    pub canal_radius_m: f64,
+    pub concha_center_xy: (f64, f64),
+    /// Exact tissue field (negative inside the tissue, approximately a distance near the skin).
+    pub tissue: fn(&Vec3) -> f64,
+}
+
+const MOUND_M: f64 = 0.012;
+const FLOOR_M: f64 = 0.002;
+const BOWL_R_M: f64 = 0.009;
+const CANAL_R_M: f64 = 0.0035;
+
+fn smooth_min(a: f64, b: f64, k: f64) -> f64 {
+    let h = (0.5 + 0.5 * (b - a) / k).clamp(0.0, 1.0);
+    b + (a - b) * h - k * h * (1.0 - h)
+}
+
+fn height(x: f64, y: f64) -> f64 {
+    let r = x.hypot(y);
+    let mound = MOUND_M * (1.0 - ((r - 0.02) / 0.006).clamp(0.0, 1.0));
+    let bowl = FLOOR_M + (MOUND_M - FLOOR_M + 0.001) * (r / BOWL_R_M).powi(2);
+    smooth_min(mound, bowl, 0.002)
+}
+
+fn entrance() -> Vec3 {
+    Vec3::new(0.004, 0.0, height(0.004, 0.0))
+}
+
+fn axis() -> Vec3 {
+    Vec3::new(0.25, 0.0, -1.0).normalize()
+}
+
+fn tissue(p: &Vec3) -> f64 {
+    // The height field's vertical gap, scaled by its slope to approximate a distance.
+    let e = 1e-5;
+    let h = height(p.x, p.y);
+    let gx = (height(p.x + e, p.y) - height(p.x - e, p.y)) / (2.0 * e);
+    let gy = (height(p.x, p.y + e) - height(p.x, p.y - e)) / (2.0 * e);
+    let skin = (p.z - h) / (1.0 + gx * gx + gy * gy).sqrt();
+    let a = entrance() - axis() * 0.004;
+    let b = entrance() + axis() * 0.014;
+    let canal = f2e_earplug::primitives::capsule(p, &a, &b, CANAL_R_M);
+    skin.max(-canal)
+}
+
+/// Builds the synthetic ear at `voxel_m` resolution.
+pub fn synthetic_ear(voxel_m: f64) -> SyntheticEar {
+    let lo = Vec3::new(-0.028, -0.028, -0.016);
+    let hi = Vec3::new(0.028, 0.028, 0.02);
+    let mut grid = SdfGrid::sample(&lo, &hi, voxel_m, 0, tissue).unwrap();
+    let closed = grid.extract().unwrap();
+    // Keep the skin: drop triangles touching the box faces.
+    let margin = 1.5 * voxel_m;
+    let keep = |p: &Vec3| (0..3).all(|k| p[k] > lo[k] + margin && p[k] < hi[k] - margin);
+    let triangles: Vec<[u32; 3]> = closed
+        .triangles
+        .iter()
+        .copied()
+        .filter(|t| t.iter().all(|&i| keep(&closed.vertices[i as usize])))
+        .collect();
+    let mut mesh = TriangleMesh::new(closed.vertices.clone(), triangles);
+    compact(&mut mesh);
+    SyntheticEar {
+        mesh,
+        canal_entrance: entrance(),
+        canal_axis: axis(),
+        canal_radius_m: CANAL_R_M,
+        concha_center_xy: (0.0, 0.0),
+        tissue,
+    }
+}
+
+/// Drops unused vertices.
+pub fn compact(mesh: &mut TriangleMesh) {
+    let mut map = vec![u32::MAX; mesh.vertices.len()];
+    let mut verts = Vec::new();
+    for t in &mut mesh.triangles {
+        for i in t.iter_mut() {
+            if map[*i as usize] == u32::MAX {
+                map[*i as usize] = verts.len() as u32;
+                verts.push(mesh.vertices[*i as usize]);
+            }
+            *i = map[*i as usize];
+        }
+    }
+    mesh.vertices = verts;
+    mesh.normals = None;
+}
+
+/// Brute-force unsigned distance from `p` to `mesh`, m.
+pub fn brute_distance(p: &Vec3, mesh: &TriangleMesh) -> f64 {
+    (0..mesh.triangles.len())
+        .map(|t| {
+            let tri = mesh.triangle_vertices(t);
+            (f2e_earplug::closest_point_triangle::closest_point_triangle(p, &tri).0 - p).norm()
+        })
+        .fold(f64::INFINITY, f64::min)
+}

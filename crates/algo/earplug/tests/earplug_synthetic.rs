@@ -1,0 +1,103 @@
+//! End-to-end on a synthetic ear: anatomy, plug checks, fit to the skin.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use f2e_earplug::{EarHint, EarplugConfig, build_earplug, check_mesh, detect_anatomy};
+use f2e_geom::Vec3;
+
+#[test]
+fn anatomy_and_plug_on_synthetic_ear() {
+    let ear = common::synthetic_ear(0.3e-3);
+    assert!(!ear.mesh.triangles.is_empty());
+    let hint = EarHint {
+        ear_center: Vec3::new(0.003, -0.002, 0.006),
+        outward: Vec3::new(0.1, 0.05, 1.0).normalize(),
+    };
+    for h in [None, Some(&hint)] {
+        let a = detect_anatomy(&ear.mesh, h).unwrap();
+        let lateral = |p: Vec3| {
+            let d = p - ear.canal_entrance;
+            (d - ear.canal_axis * d.dot(&ear.canal_axis)).norm()
+        };
+        eprintln!("{a:?}");
+        assert!(
+            lateral(a.canal_entrance) < 1.0e-3,
+            "entrance off axis by {}",
+            lateral(a.canal_entrance)
+        );
+        assert!(
+            a.canal_axis.dot(&ear.canal_axis) > 10f64.to_radians().cos(),
+            "axis {:?}",
+            a.canal_axis
+        );
+        assert!(
+            (a.canal_radius_m - ear.canal_radius_m).abs() < 0.5e-3,
+            "radius {}",
+            a.canal_radius_m
+        );
+        assert!(a.concha_radius_m > 5e-3 && a.concha_radius_m < 14e-3);
+    }
+    let anatomy = detect_anatomy(&ear.mesh, None).unwrap();
+    let config = EarplugConfig {
+        voxel_size_m: 0.25e-3,
+        ..EarplugConfig::default()
+    };
+    let plug = build_earplug(&ear.mesh, &anatomy, &config).unwrap();
+    eprintln!(
+        "plug: {} tris, volume {:.1} mm3, size {:?} mm, canal {:.2} mm, wall {:.2} mm (rim edge {:.2}), fit rms {:.3} max {:.3} mm",
+        plug.mesh.triangles.len(),
+        plug.volume_m3 * 1e9,
+        plug.bounding_size_m * 1e3,
+        plug.canal_length_m * 1e3,
+        plug.min_wall_thickness_m * 1e3,
+        plug.faceplate_edge_min_thickness_m * 1e3,
+        plug.skin_fit_rms_m * 1e3,
+        plug.skin_fit_max_m * 1e3
+    );
+    let report = check_mesh(&plug.mesh);
+    assert!(report.is_solid(), "{}", report.failures());
+    assert_eq!(report.components, 1);
+    // Independent fit check: brute-force distance of skin-contact vertices to the skin mesh.
+    let contact: Vec<Vec3> = plug
+        .mesh
+        .vertices
+        .iter()
+        .zip(&plug.skin_contact)
+        .filter(|(_, c)| **c)
+        .map(|(v, _)| *v)
+        .collect();
+    assert!(
+        contact.len() > 200,
+        "only {} contact vertices",
+        contact.len()
+    );
+    for v in contact.iter().step_by((contact.len() / 150).max(1)) {
+        let d = common::brute_distance(v, &ear.mesh);
+        // Inside the tissue by the allowance (the skin side: tissue field negative).
+        assert!(
+            (ear.tissue)(v) < 0.0,
+            "contact vertex {v:?} is not inside the tissue"
+        );
+        assert!(
+            (d - config.fit_allowance_m).abs() < 0.1e-3,
+            "contact vertex {v:?}: {d} from skin"
+        );
+    }
+    // Never deeper into the tissue than the allowance (+ tolerance).
+    for v in plug.mesh.vertices.iter().step_by(40) {
+        if (ear.tissue)(v) < 0.0 {
+            let d = common::brute_distance(v, &ear.mesh);
+            assert!(
+                d < config.fit_allowance_m + 0.1e-3,
+                "vertex {v:?} {d} deep in tissue"
+            );
+        }
+    }
+    assert!(
+        plug.canal_length_m > 5e-3 && plug.canal_length_m < 8.5e-3,
+        "canal {}",
+        plug.canal_length_m
+    );
+    assert!(plug.min_wall_thickness_m > 0.3e-3);
+}
