@@ -1,0 +1,136 @@
+//! Malformed input: a clear error naming the file and what is wrong, never a panic.
+
+mod common;
+
+use common::*;
+use f2e_io::{IoError, ReadOptions, read_recording, write_recording};
+use std::fs;
+use std::path::{Path, PathBuf};
+
+fn canonical(frames: u32) -> (tempfile::TempDir, PathBuf) {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path().join("S01_L_H");
+    write_recording(&dir, &recording(frames, 10.0, 320, 240, false)).expect("write");
+    (tmp, dir)
+}
+
+/// Reads `dir`, expects an error whose text contains every needle.
+fn expect_error(dir: &Path, needles: &[&str]) -> IoError {
+    let err = read_recording(dir, &ReadOptions::default()).expect_err("must fail");
+    let text = err.to_string();
+    for n in needles {
+        assert!(text.contains(n), "error {text:?} does not mention {n:?}");
+    }
+    err
+}
+
+#[test]
+fn truncated_empty_and_unfitting_depth_files() {
+    let (_t, dir) = canonical(2);
+    let p = dir.join("depth_1.data");
+    let b = fs::read(&p).expect("read");
+    fs::write(&p, &b[..b.len() - 3]).expect("truncate");
+    expect_error(&dir, &["depth_1.data", "truncated"]);
+    fs::write(&p, []).expect("empty");
+    expect_error(&dir, &["depth_1.data", "empty"]);
+    fs::write(&p, vec![0u8; 4 * 1000]).expect("odd size");
+    expect_error(&dir, &["depth_1.data", "fit no depth resolution"]);
+}
+
+#[test]
+fn nan_and_inf_intrinsics_and_wrong_sizes() {
+    let (_t, dir) = canonical(2);
+    let p = dir.join("intrinsic_0.data");
+    let mut m: Vec<f32> = fs::read(&p)
+        .expect("read")
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    m[0] = f32::NAN;
+    fs::write(
+        &p,
+        m.iter().flat_map(|v| v.to_le_bytes()).collect::<Vec<u8>>(),
+    )
+    .expect("write");
+    expect_error(&dir, &["intrinsic_0.data", "non-finite"]);
+    m[0] = f32::INFINITY;
+    fs::write(
+        &p,
+        m.iter().flat_map(|v| v.to_le_bytes()).collect::<Vec<u8>>(),
+    )
+    .expect("write");
+    expect_error(&dir, &["intrinsic_0.data", "non-finite"]);
+    fs::write(&p, [0u8; 40]).expect("write");
+    expect_error(&dir, &["intrinsic_0.data", "40 bytes"]);
+}
+
+#[test]
+fn imu_rows_of_the_wrong_width() {
+    let (_t, dir) = canonical(1);
+    let p = dir.join("IMU.data");
+    let mut b = fs::read(&p).expect("read");
+    b.extend([0u8; 8]);
+    fs::write(&p, &b).expect("write");
+    expect_error(&dir, &["IMU.data", "136-byte rows"]);
+    fs::write(
+        &p,
+        "1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17\n2 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16\n",
+    )
+    .expect("write");
+    expect_error(&dir, &["IMU.data", "line 2", "16 values"]);
+}
+
+#[test]
+fn non_monotonic_and_duplicate_timestamps() {
+    let (_t, dir) = canonical(3);
+    // IMU: swap two rows.
+    let p = dir.join("IMU.data");
+    let mut b = fs::read(&p).expect("read");
+    let (a, rest) = b.split_at_mut(136);
+    a.swap_with_slice(&mut rest[..136]);
+    fs::write(&p, &b).expect("write");
+    expect_error(&dir, &["IMU.data", "row 2", "not after"]);
+    let (_t, dir) = canonical(3);
+    fs::copy(dir.join("time_0.data"), dir.join("time_2.data")).expect("copy");
+    expect_error(&dir, &["time_", "duplicate timestamp"]);
+    let (_t, dir) = canonical(1);
+    fs::write(dir.join("joints.txt"), "200 0 0 0 0 0 0\n100 0 0 0 0 0 0\n").expect("write");
+    expect_error(&dir, &["joints.txt", "not after"]);
+}
+
+#[test]
+fn missing_folder_not_a_recording_and_bad_meta() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let missing = tmp.path().join("nope");
+    let err = expect_error(&missing, &["nope"]);
+    assert!(matches!(err, IoError::Io { .. }));
+    fs::write(tmp.path().join("readme.txt"), "hello").expect("write");
+    let err = expect_error(tmp.path(), &["not a recording"]);
+    assert!(matches!(err, IoError::NotARecording { .. }));
+    let err = expect_error(&tmp.path().join("readme.txt"), &["not a folder"]);
+    assert!(matches!(err, IoError::NotARecording { .. }));
+    let (_t, dir) = canonical(1);
+    fs::write(dir.join("meta.json"), "{ not json").expect("write");
+    expect_error(&dir, &["meta.json", "invalid JSON"]);
+    fs::write(dir.join("meta.json"), r#"{"time_unit": "fortnights"}"#).expect("write");
+    expect_error(&dir, &["meta.json", "fortnights"]);
+}
+
+#[test]
+fn unreadable_jpegs_and_short_time_files() {
+    let (_t, dir) = canonical(2);
+    fs::write(dir.join("image_1.jpeg"), b"\xff\xd8 not really a jpeg").expect("write");
+    expect_error(&dir, &["image_1.jpeg", "unreadable JPEG"]);
+    let err = read_recording(
+        &dir,
+        &ReadOptions {
+            load_images: false,
+            ..Default::default()
+        },
+    )
+    .expect_err("header too");
+    assert!(err.to_string().contains("image_1.jpeg"), "{err}");
+    let (_t, dir) = canonical(2);
+    fs::write(dir.join("time_0.data"), [1u8, 2, 3]).expect("write");
+    expect_error(&dir, &["time_0.data", "3 bytes"]);
+}
