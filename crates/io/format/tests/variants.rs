@@ -352,8 +352,8 @@ fn imu_time_file_overrides_column_0_and_degrees_per_second_from_meta() {
         .flat_map(|(i, r)| {
             let mut r = *r;
             r[0] = i as f64; // overridden by imu_time.data
-            for c in 4..7 {
-                r[c] = r[c].to_degrees();
+            for v in &mut r[4..7] {
+                *v = v.to_degrees();
             }
             r
         })
