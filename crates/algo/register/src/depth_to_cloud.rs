@@ -1,0 +1,356 @@
+//! Depth map to an oriented, coloured, downsampled point cloud in the camera
+//! frame: the first step of every registration edge.
+//!
+//! Steps, in order: validity and range filtering, flying-pixel removal at
+//! depth edges, optional crop to a pixel region of interest, back-projection
+//! with the intrinsics scaled to the depth map, colour lookup in the RGB image,
+//! voxel downsampling (Open3D's voxel averaging), PCA normals oriented towards
+//! the camera centre.
+
+use crate::error::RegisterError;
+use f2e_geom::{
+    KdTree, NormalConfig, PinholeCamera, PointCloud, Vec3, estimate_normals,
+    orient_normals_towards, voxel_downsample,
+};
+
+/// A pixel rectangle of the depth map: columns `col_min..col_max`, rows
+/// `row_min..row_max` (end exclusive), in depth-map pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PixelRoi {
+    /// First column kept.
+    pub col_min: u32,
+    /// One past the last column kept.
+    pub col_max: u32,
+    /// First row kept.
+    pub row_min: u32,
+    /// One past the last row kept.
+    pub row_max: u32,
+}
+
+/// How a depth map becomes a cloud.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DepthToCloudConfig {
+    /// Depths below this are discarded, metres. Default 0.05 m.
+    pub min_depth_m: f64,
+    /// Depths above this are discarded, metres. Default 0.5 m (ear scans
+    /// happen at 0.1-0.3 m).
+    pub max_depth_m: f64,
+    /// A pixel whose depth differs from any valid 4-neighbour by more than
+    /// this fraction of its own depth is a flying pixel at a depth edge and is
+    /// dropped. 0 disables the filter. Default 0.02 (4 mm at 0.2 m).
+    pub flying_pixel_max_jump_ratio: f64,
+    /// Keep only this pixel rectangle of the depth map. Default: everything.
+    pub roi: Option<PixelRoi>,
+    /// Voxel edge for downsampling, metres; 0 keeps every pixel. Default 1 mm.
+    pub voxel_size_m: f64,
+    /// Neighbourhood of the normal fit (after downsampling).
+    pub normal: NormalConfig,
+}
+
+impl Default for DepthToCloudConfig {
+    fn default() -> Self {
+        Self {
+            min_depth_m: 0.05,
+            max_depth_m: 0.5,
+            flying_pixel_max_jump_ratio: 0.02,
+            roi: None,
+            voxel_size_m: 0.001,
+            normal: NormalConfig::default(),
+        }
+    }
+}
+
+impl DepthToCloudConfig {
+    /// Checks ranges: `0 <= min < max`, a non-negative jump ratio and voxel
+    /// size, a positive normal radius and neighbour count.
+    pub fn validate(&self) -> Result<(), RegisterError> {
+        let bad = |m: String| Err(RegisterError::InvalidConfig(m));
+        if !(self.min_depth_m >= 0.0 && self.max_depth_m > self.min_depth_m) {
+            return bad(format!(
+                "depth range [{}, {}] m must satisfy 0 <= min < max",
+                self.min_depth_m, self.max_depth_m
+            ));
+        }
+        if !(self.flying_pixel_max_jump_ratio >= 0.0) {
+            return bad(format!(
+                "flying_pixel_max_jump_ratio {} must be >= 0",
+                self.flying_pixel_max_jump_ratio
+            ));
+        }
+        if !(self.voxel_size_m >= 0.0 && self.voxel_size_m.is_finite()) {
+            return bad(format!("voxel_size_m {} must be >= 0", self.voxel_size_m));
+        }
+        if !(self.normal.radius_m > 0.0) || self.normal.max_neighbors < 3 {
+            return bad(format!(
+                "normal radius {} m must be > 0 and max_neighbors {} >= 3",
+                self.normal.radius_m, self.normal.max_neighbors
+            ));
+        }
+        if let Some(r) = self.roi
+            && (r.col_min >= r.col_max || r.row_min >= r.row_max)
+        {
+            return bad(format!("empty region of interest {r:?}"));
+        }
+        Ok(())
+    }
+}
+
+/// Back-projects `depth_m` (`width` x `height`, row-major, z-depth in metres,
+/// invalid pixels NaN, inf or 0) into a cloud in the camera frame, with
+/// normals towards the camera and, when `rgb` is given, colours in [0, 1]
+/// (the JPEG's sRGB values / 255). `camera` may be referred to any size with
+/// the depth map's aspect ratio; it is scaled to the depth map. `rgb` is an
+/// RGB8 image (`data`, `width`, `height`) of the depth size or an integer
+/// multiple of it; each point takes the mean colour of its pixel's block.
+pub fn depth_to_cloud(
+    depth_m: &[f32],
+    width: u32,
+    height: u32,
+    camera: &PinholeCamera,
+    rgb: Option<(&[u8], u32, u32)>,
+    config: &DepthToCloudConfig,
+) -> Result<PointCloud, RegisterError> {
+    config.validate()?;
+    let (w, h) = (width as usize, height as usize);
+    if w == 0 || h == 0 {
+        return Err(RegisterError::Empty("depth map"));
+    }
+    if depth_m.len() != w * h {
+        return Err(RegisterError::SizeMismatch {
+            what: "depth map samples",
+            got: depth_m.len().to_string(),
+            expected: format!("{width}x{height} = {}", w * h),
+        });
+    }
+    camera.validate()?;
+    let camera = camera.scaled_to(width, height);
+    let color_scale = rgb.map(|img| color_scale(img, width, height)).transpose()?;
+    let valid = valid_mask(depth_m, w, h, config);
+    let (c0, c1, r0, r1) = match config.roi {
+        Some(r) => (
+            r.col_min.min(width) as usize,
+            r.col_max.min(width) as usize,
+            r.row_min.min(height) as usize,
+            r.row_max.min(height) as usize,
+        ),
+        None => (0, w, 0, h),
+    };
+    let mut points = Vec::new();
+    let mut colors = Vec::new();
+    for row in r0..r1 {
+        for col in c0..c1 {
+            let i = row * w + col;
+            if !valid[i] {
+                continue;
+            }
+            points.push(camera.back_project_pixel(col as u32, row as u32, depth_m[i] as f64));
+            if let (Some((data, iw, _)), Some(s)) = (rgb, color_scale) {
+                colors.push(block_mean_color(data, iw as usize, col, row, s));
+            }
+        }
+    }
+    if points.is_empty() {
+        return Err(RegisterError::Empty(
+            "depth map after range, validity, flying-pixel and region filtering",
+        ));
+    }
+    let mut cloud = PointCloud::from_points(points);
+    if rgb.is_some() {
+        cloud.colors = Some(colors);
+    }
+    if config.voxel_size_m > 0.0 {
+        cloud = voxel_downsample(&cloud, config.voxel_size_m)?;
+    }
+    let tree = KdTree::new(&cloud.points);
+    let mut normals = estimate_normals(&cloud, &tree, &config.normal);
+    orient_normals_towards(&cloud.points, &mut normals, &Vec3::zeros());
+    cloud.normals = Some(normals);
+    Ok(cloud)
+}
+
+/// Valid, in range, and not a flying pixel.
+fn valid_mask(depth_m: &[f32], w: usize, h: usize, config: &DepthToCloudConfig) -> Vec<bool> {
+    let in_range = |z: f32| {
+        let z = z as f64;
+        z.is_finite() && z > 0.0 && z >= config.min_depth_m && z <= config.max_depth_m
+    };
+    let ratio = config.flying_pixel_max_jump_ratio;
+    let mut valid = vec![false; w * h];
+    for row in 0..h {
+        for col in 0..w {
+            let i = row * w + col;
+            let z = depth_m[i];
+            if !in_range(z) {
+                continue;
+            }
+            let mut flying = false;
+            if ratio > 0.0 {
+                let max_jump = ratio * z as f64;
+                let mut check = |j: usize| {
+                    let zj = depth_m[j];
+                    if zj.is_finite() && zj > 0.0 && ((zj - z) as f64).abs() > max_jump {
+                        flying = true;
+                    }
+                };
+                if col > 0 {
+                    check(i - 1);
+                }
+                if col + 1 < w {
+                    check(i + 1);
+                }
+                if row > 0 {
+                    check(i - w);
+                }
+                if row + 1 < h {
+                    check(i + w);
+                }
+            }
+            valid[i] = !flying;
+        }
+    }
+    valid
+}
+
+/// The integer factor between the RGB image and the depth map.
+fn color_scale(
+    (data, iw, ih): (&[u8], u32, u32),
+    width: u32,
+    height: u32,
+) -> Result<usize, RegisterError> {
+    let s = iw / width;
+    if s == 0 || iw != s * width || ih != s * height {
+        return Err(RegisterError::SizeMismatch {
+            what: "RGB image",
+            got: format!("{iw}x{ih}"),
+            expected: format!("an integer multiple of the {width}x{height} depth map"),
+        });
+    }
+    if data.len() != 3 * iw as usize * ih as usize {
+        return Err(RegisterError::SizeMismatch {
+            what: "RGB image bytes",
+            got: data.len().to_string(),
+            expected: format!("3 x {iw} x {ih} = {}", 3 * iw as usize * ih as usize),
+        });
+    }
+    Ok(s as usize)
+}
+
+/// Mean RGB in [0, 1] of the `s` x `s` block behind depth pixel (`col`, `row`).
+fn block_mean_color(data: &[u8], iw: usize, col: usize, row: usize, s: usize) -> [f32; 3] {
+    let mut acc = [0u32; 3];
+    for y in row * s..(row + 1) * s {
+        for x in col * s..(col + 1) * s {
+            let k = 3 * (y * iw + x);
+            for (a, &v) in acc.iter_mut().zip(&data[k..k + 3]) {
+                *a += v as u32;
+            }
+        }
+    }
+    let n = (s * s) as f32 * 255.0;
+    [acc[0] as f32 / n, acc[1] as f32 / n, acc[2] as f32 / n]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn camera() -> PinholeCamera {
+        PinholeCamera::new(100.0, 100.0, 20.0, 15.0, 40, 30).unwrap()
+    }
+
+    #[test]
+    fn plane_back_projects_with_camera_facing_normals() {
+        let depth = vec![0.2f32; 40 * 30];
+        let config = DepthToCloudConfig {
+            voxel_size_m: 0.0,
+            ..Default::default()
+        };
+        let c = depth_to_cloud(&depth, 40, 30, &camera(), None, &config).unwrap();
+        assert_eq!(c.len(), 1200);
+        // Pixel (0, 0) centre (0.5, 0.5): x = (0.5 - 20) * 0.2 / 100.
+        let p = c.points[0];
+        assert!((p.x - (-19.5 * 0.002)).abs() < 1e-9 && (p.y - (-14.5 * 0.002)).abs() < 1e-9);
+        for n in c.normals.as_ref().unwrap() {
+            assert!((n.z + 1.0).abs() < 1e-6, "normal {n:?} should be -z");
+        }
+    }
+
+    #[test]
+    fn flying_pixels_range_and_roi_are_removed() {
+        let mut depth = vec![0.2f32; 40 * 30];
+        for row in 0..30 {
+            for col in 20..40 {
+                depth[row * 40 + col] = 0.3;
+            }
+        }
+        depth[0] = f32::NAN;
+        depth[1] = 0.0;
+        depth[2] = 0.9;
+        let config = DepthToCloudConfig {
+            voxel_size_m: 0.0,
+            ..Default::default()
+        };
+        let c = depth_to_cloud(&depth, 40, 30, &camera(), None, &config).unwrap();
+        // Columns 19 and 20 are flying (0.1 m jump), three pixels are
+        // invalid or out of range, and the out-of-range 0.9 m reading makes
+        // its two valid neighbours (pixels 3 and 42) flying too.
+        assert_eq!(c.len(), 1200 - 60 - 3 - 2);
+        let roi = DepthToCloudConfig {
+            roi: Some(PixelRoi {
+                col_min: 0,
+                col_max: 10,
+                row_min: 5,
+                row_max: 10,
+            }),
+            ..config
+        };
+        assert_eq!(
+            depth_to_cloud(&depth, 40, 30, &camera(), None, &roi)
+                .unwrap()
+                .len(),
+            50
+        );
+    }
+
+    #[test]
+    fn colours_come_from_the_matching_block_of_a_larger_image() {
+        let depth = vec![0.2f32; 40 * 30];
+        let mut img = vec![0u8; 80 * 60 * 3];
+        for y in 0..60 {
+            for x in 0..80 {
+                img[3 * (y * 80 + x)] = if x < 40 { 255 } else { 0 };
+                img[3 * (y * 80 + x) + 1] = if (x + y) % 2 == 0 { 255 } else { 0 };
+            }
+        }
+        let config = DepthToCloudConfig {
+            voxel_size_m: 0.0,
+            ..Default::default()
+        };
+        let c = depth_to_cloud(&depth, 40, 30, &camera(), Some((&img, 80, 60)), &config).unwrap();
+        let colors = c.colors.unwrap();
+        assert_eq!(colors[0], [1.0, 0.5, 0.0]);
+        assert_eq!(colors[39], [0.0, 0.5, 0.0]);
+        assert!(depth_to_cloud(&depth, 40, 30, &camera(), Some((&img, 70, 60)), &config).is_err());
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let cam = camera();
+        let cfg = DepthToCloudConfig::default();
+        let nan = vec![f32::NAN; 40 * 30];
+        assert!(matches!(
+            depth_to_cloud(&nan, 40, 30, &cam, None, &cfg),
+            Err(RegisterError::Empty(_))
+        ));
+        assert!(depth_to_cloud(&nan[..10], 40, 30, &cam, None, &cfg).is_err());
+        assert!(depth_to_cloud(&[], 0, 0, &cam, None, &cfg).is_err());
+        let bad = DepthToCloudConfig {
+            min_depth_m: 1.0,
+            max_depth_m: 0.5,
+            ..cfg
+        };
+        assert!(depth_to_cloud(&nan, 40, 30, &cam, None, &bad).is_err());
+    }
+}

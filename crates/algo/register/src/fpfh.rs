@@ -1,0 +1,271 @@
+//! Fast Point Feature Histograms (Rusu et al. 2009) with Open3D's exact
+//! definition, so our features compare one-to-one with
+//! `open3d.pipelines.registration.compute_fpfh_feature`.
+//!
+//! Open3D's variant (`pipelines/registration/Feature.cpp`, 0.20):
+//! * neighbourhoods come from a hybrid search (at most `max_neighbors`
+//!   nearest within `radius_m`, the query point itself included and skipped);
+//! * SPFH: 3 x 11 bins of `(θ, α, φ)` per point, each neighbour adding
+//!   `100 / (k - 1)`;
+//! * FPFH: the SPFH of the point plus the neighbours' SPFH weighted by
+//!   `1 / d²` (squared distance), each 11-bin block rescaled to sum to 100.
+
+use crate::error::RegisterError;
+use f2e_geom::{KdTree, NearestNeighbors, Neighbor, PointCloud, Vec3};
+use rayon::prelude::*;
+use std::f64::consts::PI;
+
+/// Number of histogram bins: 3 angle features x 11 bins.
+pub const FPFH_DIM: usize = 33;
+
+/// One 33-bin FPFH descriptor per point, in point order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Fpfh(pub Vec<[f32; FPFH_DIM]>);
+
+impl Fpfh {
+    /// Number of descriptors.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// Whether there are no descriptors.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+/// Neighbourhood of the descriptor (Open3D `KDTreeSearchParamHybrid`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FpfhConfig {
+    /// Search radius, metres. Default 5 mm (5 voxels of 1 mm, as in Open3D's
+    /// global registration tutorial).
+    pub radius_m: f64,
+    /// At most this many neighbours, the point itself included. Default 100.
+    pub max_neighbors: usize,
+}
+
+impl Default for FpfhConfig {
+    fn default() -> Self {
+        Self {
+            radius_m: 0.005,
+            max_neighbors: 100,
+        }
+    }
+}
+
+/// FPFH of every point of `cloud`, which must carry normals.
+pub fn compute_fpfh(cloud: &PointCloud, config: &FpfhConfig) -> Result<Fpfh, RegisterError> {
+    check_input(cloud, config)?;
+    let tree = KdTree::new(&cloud.points);
+    compute_fpfh_with_index(cloud, &tree, config)
+}
+
+/// [`compute_fpfh`] with a prebuilt index over `cloud.points`.
+pub fn compute_fpfh_with_index(
+    cloud: &PointCloud,
+    index: &impl NearestNeighbors,
+    config: &FpfhConfig,
+) -> Result<Fpfh, RegisterError> {
+    check_input(cloud, config)?;
+    let normals = cloud
+        .normals
+        .as_deref()
+        .ok_or(RegisterError::MissingNormals("cloud for FPFH"))?;
+    let points = &cloud.points;
+    // One neighbourhood search per point, shared by both passes.
+    let neighborhoods: Vec<Vec<Neighbor>> = points
+        .par_iter()
+        .map(|p| {
+            let mut out = Vec::new();
+            index.knn_within(p, config.max_neighbors, config.radius_m, &mut out);
+            out
+        })
+        .collect();
+    let spfh: Vec<[f64; FPFH_DIM]> = (0..points.len())
+        .into_par_iter()
+        .map(|i| spfh_of(i, &neighborhoods[i], points, normals))
+        .collect();
+    let fpfh = (0..points.len())
+        .into_par_iter()
+        .map(|i| fpfh_of(i, &neighborhoods[i], &spfh))
+        .collect();
+    Ok(Fpfh(fpfh))
+}
+
+fn check_input(cloud: &PointCloud, config: &FpfhConfig) -> Result<(), RegisterError> {
+    if !(config.radius_m > 0.0 && config.radius_m.is_finite()) || config.max_neighbors < 2 {
+        return Err(RegisterError::InvalidConfig(format!(
+            "FPFH radius {} m must be > 0 and max_neighbors {} >= 2",
+            config.radius_m, config.max_neighbors
+        )));
+    }
+    if cloud.is_empty() {
+        return Err(RegisterError::Empty("cloud for FPFH"));
+    }
+    if cloud.normals.is_none() {
+        return Err(RegisterError::MissingNormals("cloud for FPFH"));
+    }
+    cloud.validate()?;
+    Ok(())
+}
+
+/// Open3D's `ComputePairFeatures`: `(θ, α, φ, d)` of the Darboux frame of a
+/// point pair; zeros for coincident points or a degenerate frame.
+fn pair_features(p1: &Vec3, n1: &Vec3, p2: &Vec3, n2: &Vec3) -> [f64; 4] {
+    let mut dp2p1 = p2 - p1;
+    let d = dp2p1.norm();
+    if d == 0.0 {
+        return [0.0; 4];
+    }
+    let (mut n1c, mut n2c) = (*n1, *n2);
+    let angle1 = n1c.dot(&dp2p1) / d;
+    let angle2 = n2c.dot(&dp2p1) / d;
+    let phi;
+    if angle1.abs().acos() > angle2.abs().acos() {
+        n1c = *n2;
+        n2c = *n1;
+        dp2p1 = -dp2p1;
+        phi = -angle2;
+    } else {
+        phi = angle1;
+    }
+    let v = dp2p1.cross(&n1c);
+    let v_norm = v.norm();
+    if v_norm == 0.0 {
+        return [0.0; 4];
+    }
+    let v = v / v_norm;
+    let w = n1c.cross(&v);
+    let alpha = v.dot(&n2c);
+    let theta = w.dot(&n2c).atan2(n1c.dot(&n2c));
+    [theta, alpha, phi, d]
+}
+
+/// Bin of a value in `[lo, lo + span]` among 11, clamped as in Open3D.
+fn bin(value: f64, lo: f64, span: f64) -> usize {
+    let h = (11.0 * (value - lo) / span).floor();
+    h.clamp(0.0, 10.0) as usize
+}
+
+/// The simplified point feature histogram of point `i` (Open3D `ComputeSPFHFeature`).
+fn spfh_of(i: usize, nbrs: &[Neighbor], points: &[Vec3], normals: &[Vec3]) -> [f64; FPFH_DIM] {
+    let mut h = [0.0; FPFH_DIM];
+    if nbrs.len() <= 1 {
+        return h;
+    }
+    let incr = 100.0 / (nbrs.len() - 1) as f64;
+    for nb in &nbrs[1..] {
+        let f = pair_features(
+            &points[i],
+            &normals[i],
+            &points[nb.index],
+            &normals[nb.index],
+        );
+        h[bin(f[0], -PI, 2.0 * PI)] += incr;
+        h[11 + bin(f[1], -1.0, 2.0)] += incr;
+        h[22 + bin(f[2], -1.0, 2.0)] += incr;
+    }
+    h
+}
+
+/// The FPFH of point `i` from its neighbours' SPFH (Open3D `ComputeFPFHFeature`).
+fn fpfh_of(i: usize, nbrs: &[Neighbor], spfh: &[[f64; FPFH_DIM]]) -> [f32; FPFH_DIM] {
+    let mut f = [0.0f64; FPFH_DIM];
+    if nbrs.len() <= 1 {
+        return [0.0; FPFH_DIM];
+    }
+    let mut sum = [0.0f64; 3];
+    for nb in &nbrs[1..] {
+        if nb.distance_sq == 0.0 {
+            continue;
+        }
+        for (j, (fj, s)) in f.iter_mut().zip(&spfh[nb.index]).enumerate() {
+            let val = s / nb.distance_sq;
+            sum[j / 11] += val;
+            *fj += val;
+        }
+    }
+    for s in &mut sum {
+        if *s != 0.0 {
+            *s = 100.0 / *s;
+        }
+    }
+    let mut out = [0.0f32; FPFH_DIM];
+    for j in 0..FPFH_DIM {
+        out[j] = (f[j] * sum[j / 11] + spfh[i][j]) as f32;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pair_features_of_a_known_pair() {
+        // Two points along x with normals z and a normal tilted about x.
+        let t = 0.3f64;
+        let f = pair_features(
+            &Vec3::zeros(),
+            &Vec3::z(),
+            &Vec3::new(1.0, 0.0, 0.0),
+            &Vec3::new(0.0, -t.sin(), t.cos()),
+        );
+        // u = n1 = z, v = d x u = x x z = -y, w = u x v = z x -y = x.
+        assert!((f[1] - t.sin()).abs() < 1e-12, "alpha {}", f[1]);
+        assert!(f[2].abs() < 1e-12, "phi {}", f[2]);
+        assert!(
+            (f[0] - 0.0f64.atan2(t.cos())).abs() < 1e-12,
+            "theta {}",
+            f[0]
+        );
+        assert_eq!(f[3], 1.0);
+        assert_eq!(
+            pair_features(&Vec3::zeros(), &Vec3::z(), &Vec3::zeros(), &Vec3::z()),
+            [0.0; 4]
+        );
+    }
+
+    #[test]
+    fn blocks_sum_to_two_hundred_and_rigid_motion_is_invariant() {
+        let mut pts = Vec::new();
+        for i in 0..30 {
+            for j in 0..30 {
+                let (x, y) = (i as f64 * 1e-3, j as f64 * 1e-3);
+                pts.push(Vec3::new(x, y, 0.2 + 3.0 * (x * x + 0.5 * y * y)));
+            }
+        }
+        let mut cloud = PointCloud::from_points(pts);
+        let tree = KdTree::new(&cloud.points);
+        let mut n = f2e_geom::estimate_normals(&cloud, &tree, &Default::default());
+        f2e_geom::orient_normals_towards(&cloud.points, &mut n, &Vec3::zeros());
+        cloud.normals = Some(n);
+        let f = compute_fpfh(&cloud, &FpfhConfig::default()).unwrap();
+        for h in &f.0 {
+            for b in 0..3 {
+                let s: f32 = h[11 * b..11 * b + 11].iter().sum();
+                assert!((s - 200.0).abs() < 1e-3, "block sum {s}");
+            }
+        }
+        let moved = cloud.transformed(&f2e_geom::Se3::exp(&f2e_geom::Vec6::new(
+            0.01, -0.02, 0.03, 0.3, -0.2, 0.5,
+        )));
+        let g = compute_fpfh(&moved, &FpfhConfig::default()).unwrap();
+        for (a, b) in f.0.iter().zip(&g.0) {
+            for (x, y) in a.iter().zip(b) {
+                assert!((x - y).abs() < 1e-2, "{x} vs {y}");
+            }
+        }
+    }
+
+    #[test]
+    fn needs_normals_and_points() {
+        let c = PointCloud::from_points(vec![Vec3::zeros()]);
+        assert_eq!(
+            compute_fpfh(&c, &FpfhConfig::default()),
+            Err(RegisterError::MissingNormals("cloud for FPFH"))
+        );
+        assert!(compute_fpfh(&PointCloud::default(), &FpfhConfig::default()).is_err());
+    }
+}

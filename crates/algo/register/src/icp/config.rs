@@ -1,0 +1,114 @@
+//! Settings and result shared by every ICP variant.
+
+use crate::error::RegisterError;
+use crate::kernel::RobustKernel;
+use f2e_geom::{Mat6, Se3};
+
+/// ICP settings (one scale; [`crate::RegistrationConfig`] chains scales).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IcpConfig {
+    /// Source points farther than this from their nearest target point are
+    /// not correspondences, metres. Default 3 mm.
+    pub max_correspondence_distance_m: f64,
+    /// Gauss-Newton iterations at most. Default 30.
+    pub max_iterations: usize,
+    /// Converged when the translation step is below this, metres... Default 1 µm.
+    pub translation_eps_m: f64,
+    /// ...and the rotation step below this, radians. Default 1 µrad.
+    pub rotation_eps_rad: f64,
+    /// Robust kernel on the geometric residual (metres). Default Huber, k = 1 mm.
+    pub kernel: RobustKernel,
+    /// Fewer inlier correspondences than this: not converged. Default 30.
+    pub min_inliers: usize,
+    /// A result whose constraint ratio ([`crate::information::constraint_ratio`])
+    /// is below this is degenerate (e.g. a plane) and not converged. Default 1e-3.
+    pub min_constraint_ratio: f64,
+    /// GICP: neighbours of each point's covariance. Default 20.
+    pub gicp_num_neighbors: usize,
+    /// GICP: covariances are regularised to eigenvalues `(ε, 1, 1)` times the
+    /// largest (Segal et al. 2009 plane model). Default 1e-3.
+    pub gicp_epsilon: f64,
+    /// Coloured ICP: weight λ of the geometric term, `1 − λ` for colour (Park
+    /// et al. 2017; Open3D's `lambda_geometric`). Default 0.968.
+    pub colored_lambda_geometric: f64,
+    /// Coloured ICP: neighbours of the target colour-gradient fit, searched
+    /// within twice `max_correspondence_distance_m` (Open3D). Default 30.
+    pub colored_gradient_max_neighbors: usize,
+}
+
+impl Default for IcpConfig {
+    fn default() -> Self {
+        Self {
+            max_correspondence_distance_m: 0.003,
+            max_iterations: 30,
+            translation_eps_m: 1e-6,
+            rotation_eps_rad: 1e-6,
+            kernel: RobustKernel::Huber { k: 0.001 },
+            min_inliers: 30,
+            min_constraint_ratio: 1e-3,
+            gicp_num_neighbors: 20,
+            gicp_epsilon: 1e-3,
+            colored_lambda_geometric: 0.968,
+            colored_gradient_max_neighbors: 30,
+        }
+    }
+}
+
+impl IcpConfig {
+    /// Radius of the coloured-ICP gradient fit (derived, Open3D's choice).
+    pub fn colored_gradient_radius_m(&self) -> f64 {
+        2.0 * self.max_correspondence_distance_m
+    }
+
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), RegisterError> {
+        let bad = |m: String| Err(RegisterError::InvalidConfig(m));
+        if !(self.max_correspondence_distance_m > 0.0
+            && self.max_correspondence_distance_m.is_finite())
+        {
+            return bad(format!(
+                "ICP max_correspondence_distance_m {} must be > 0",
+                self.max_correspondence_distance_m
+            ));
+        }
+        if !(self.translation_eps_m >= 0.0 && self.rotation_eps_rad >= 0.0) {
+            return bad("ICP convergence thresholds must be >= 0".into());
+        }
+        if !(self.colored_lambda_geometric >= 0.0 && self.colored_lambda_geometric <= 1.0) {
+            return bad(format!(
+                "colored_lambda_geometric {} must be in [0, 1]",
+                self.colored_lambda_geometric
+            ));
+        }
+        if self.gicp_num_neighbors < 3 || !(self.gicp_epsilon > 0.0) {
+            return bad("gicp_num_neighbors must be >= 3 and gicp_epsilon > 0".into());
+        }
+        self.kernel.validate().map_err(RegisterError::InvalidConfig)
+    }
+}
+
+/// What an ICP run found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IcpResult {
+    /// The refined transform.
+    pub target_from_source: Se3,
+    /// The step fell below the thresholds, enough inliers remained and the
+    /// geometry constrains all six directions.
+    pub converged: bool,
+    /// The geometry leaves a direction unconstrained (a plane, a cylinder).
+    pub degenerate: bool,
+    /// Gauss-Newton iterations run.
+    pub iterations: usize,
+    /// Source points with a target point within the correspondence distance
+    /// at the final transform.
+    pub num_inliers: usize,
+    /// `num_inliers / source points`.
+    pub fitness: f64,
+    /// RMS point-to-point distance of the inliers, metres (Open3D's `inlier_rmse`).
+    pub rmse_m: f64,
+    /// Point-to-plane information at the result (see [`crate::information`]).
+    pub information: Mat6,
+    /// Unit-free conditioning of `information` ([`crate::information::constraint_ratio`]).
+    pub constraint_ratio: f64,
+}
