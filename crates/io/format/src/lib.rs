@@ -22,6 +22,9 @@
 //! | [`joints_file`] | `joints.txt` |
 //! | [`text_table`] | rows of numbers in text files |
 //! | [`ply`] | PLY meshes and clouds, ASCII and binary |
+//! | [`stl`] | binary STL (mm) written, binary/ASCII read and welded |
+//! | [`threemf`] | 3MF packages (mm) |
+//! | [`obj`] | OBJ meshes (read) |
 //! | [`tum`] | TUM trajectories |
 //! | [`atomic`] | [`write_atomic`] |
 //! | [`error`] | [`IoError`] |
@@ -35,12 +38,15 @@ pub mod imu_file;
 pub mod intrinsics_file;
 pub mod joints_file;
 pub mod meta;
+pub mod obj;
 pub mod ply;
 pub mod read_recording;
 pub mod recording;
 pub mod recording_name;
 pub mod recording_writer;
+pub mod stl;
 pub mod text_table;
+pub mod threemf;
 pub mod time_unit;
 pub mod tum;
 
@@ -48,6 +54,7 @@ pub use atomic::write_atomic;
 pub use error::IoError;
 pub use groundtruth::{GroundTruth, read_groundtruth, write_groundtruth};
 pub use imu_file::{STANDARD_GRAVITY_MPS2, imu_row_to_sample, imu_sample_to_row};
+pub use obj::read_obj;
 pub use ply::{read_ply_cloud, read_ply_mesh, write_ply_cloud, write_ply_mesh};
 pub use read_recording::{ReadOptions, ReadReport, read_recording, read_recording_with_report};
 pub use recording::{
@@ -56,5 +63,7 @@ pub use recording::{
 };
 pub use recording_name::{list_recordings, looks_like_recording, parse_recording_name};
 pub use recording_writer::{RecordingWriter, write_recording};
+pub use stl::{read_stl, write_stl};
+pub use threemf::{read_3mf, write_3mf};
 pub use time_unit::TimeUnit;
 pub use tum::{read_tum, write_tum};

@@ -64,3 +64,22 @@ proptest! {
         let _ = f2e_io::ply::parse_ply_mesh(Path::new("m.ply"), &bytes);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    #[test]
+    fn stl_reader_never_panics(mut bytes in proptest::collection::vec(any::<u8>(), 0..400), n in 0u32..8, binary in any::<bool>()) {
+        if binary && bytes.len() >= 84 {
+            bytes[80..84].copy_from_slice(&n.to_le_bytes());
+            bytes.truncate(84 + 50 * n as usize);
+        }
+        let _ = f2e_io::stl::parse_stl(Path::new("m.stl"), &bytes);
+    }
+
+    #[test]
+    fn threemf_and_obj_readers_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..400), text in "[vf0-9 \\-/\n.]{0,200}") {
+        let _ = f2e_io::threemf::parse_3mf(Path::new("m.3mf"), &bytes);
+        let _ = f2e_io::obj::parse_obj(Path::new("m.obj"), &text);
+    }
+}
