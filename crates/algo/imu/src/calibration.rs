@@ -5,12 +5,15 @@
 //!   [`camera_imu_rotation_and_gyro_bias`] also estimates the gyro bias.
 //! * [`estimate_time_offset`]: the delay between two scalar signals sampled at
 //!   different rates (angular speed from the gyro vs from frames or the arm).
+//! * [`gravity_in_world_from_rest`]: gravity's direction in the world (the
+//!   first camera pose) from a still window.
 //! * [`angular_speed_from_gyro`], [`angular_speed_from_rotations`]: the scalar
 //!   signals to correlate.
 
 mod angular_speed;
 mod camera_imu_rotation;
 mod camera_imu_rotation_bias;
+mod gravity;
 mod time_offset;
 
 pub use angular_speed::{angular_speed_from_gyro, angular_speed_from_rotations};
@@ -18,6 +21,7 @@ pub use camera_imu_rotation::{
     CameraImuRotationConfig, CameraImuRotationReport, camera_imu_rotation, camera_imu_rotation_with,
 };
 pub use camera_imu_rotation_bias::camera_imu_rotation_and_gyro_bias;
+pub use gravity::{GravityEstimate, gravity_in_world_from_rest};
 pub use time_offset::{
     TimeOffset, TimeOffsetConfig, estimate_time_offset, estimate_time_offset_with,
 };

@@ -11,7 +11,7 @@
 //! | [`between`] | [`preintegrate_between`]: preintegrate raw samples between two timestamps (interpolated ends) |
 //! | [`factor`] | [`imu_residual`]: the 9-vector IMU factor residual `[r_R, r_v, r_p]` and its Jacobians |
 //! | [`bias_walk`] | [`bias_random_walk_residual`]: `b_j − b_i` and its random-walk covariance |
-//! | [`calibration`] | camera-to-IMU rotation from paired rotations, time offset between two scalar signals |
+//! | [`calibration`] | camera-to-IMU rotation (optionally with the gyro bias) from paired rotations, time offset between two scalar signals, gravity in the world from a still window |
 //! | [`error`] | [`ImuError`] |
 //!
 //! Conventions: rotations act as `a_from_b`; poses are `world_from_imu`;
@@ -35,10 +35,10 @@ pub use between::preintegrate_between;
 pub use bias::ImuBias;
 pub use bias_walk::{BiasRandomWalkResidual, bias_random_walk_residual};
 pub use calibration::{
-    CameraImuRotationConfig, CameraImuRotationReport, TimeOffset, TimeOffsetConfig,
-    angular_speed_from_gyro, angular_speed_from_rotations, camera_imu_rotation,
+    CameraImuRotationConfig, CameraImuRotationReport, GravityEstimate, TimeOffset,
+    TimeOffsetConfig, angular_speed_from_gyro, angular_speed_from_rotations, camera_imu_rotation,
     camera_imu_rotation_and_gyro_bias, camera_imu_rotation_with, estimate_time_offset,
-    estimate_time_offset_with,
+    estimate_time_offset_with, gravity_in_world_from_rest,
 };
 pub use error::ImuError;
 pub use factor::{ImuFactorResidual, ImuResidual, imu_residual};

@@ -15,7 +15,7 @@ impl RobotModel {
     pub fn base_from_link(&self, q: &[f64; 6], link: Link) -> Se3 {
         let mut base_from = Se3::identity();
         for (origin, &angle) in self.joint_origins().iter().zip(q).take(link.num_joints()) {
-            base_from = base_from * origin.transform() * Se3::from_rotation(So3::rot_z(angle));
+            base_from = base_from * *origin * Se3::from_rotation(So3::rot_z(angle));
         }
         if link == Link::Tool {
             base_from = base_from * self.hand_from_tool();
@@ -34,7 +34,7 @@ impl RobotModel {
         z_twist[5] = 1.0;
         for (k, (origin, &angle)) in self.joint_origins().iter().zip(q).enumerate() {
             // Joint k's frame (its axis is +z, before or after the rotation alike).
-            base_from_joint = base_from_joint * origin.transform();
+            base_from_joint = base_from_joint * *origin;
             let tool_from_joint = tool_from_base * base_from_joint;
             jac.set_column(k, &(tool_from_joint.adjoint() * z_twist));
             base_from_joint = base_from_joint * Se3::from_rotation(So3::rot_z(angle));

@@ -195,20 +195,39 @@ const NED2_LIMITS_DEG: [(f64, f64); 6] = [
     (-144.96, 144.96),
 ];
 
+/// The chain's fixed transforms, built once per model: the six joint origins
+/// (`parent_from_child` at q = 0) and `hand_from_tool`.
+struct Chain {
+    joints: [Se3; 6],
+    hand_from_tool: Se3,
+}
+
+fn build_chain(joints: &[JointOrigin; 6], tool: &JointOrigin) -> Chain {
+    Chain {
+        joints: joints.map(|j| j.transform()),
+        hand_from_tool: tool.transform(),
+    }
+}
+
+static NED_CHAIN: std::sync::OnceLock<Chain> = std::sync::OnceLock::new();
+static NED2_CHAIN: std::sync::OnceLock<Chain> = std::sync::OnceLock::new();
+
 impl RobotModel {
-    pub(crate) fn joint_origins(&self) -> &'static [JointOrigin; 6] {
+    fn chain(&self) -> &'static Chain {
         match self {
-            RobotModel::Ned => &NED_JOINTS,
-            RobotModel::Ned2 => &NED2_JOINTS,
+            RobotModel::Ned => NED_CHAIN.get_or_init(|| build_chain(&NED_JOINTS, &NED_TOOL)),
+            RobotModel::Ned2 => NED2_CHAIN.get_or_init(|| build_chain(&NED2_JOINTS, &NED2_TOOL)),
         }
+    }
+
+    /// `parent_from_child` of each joint at zero angle (URDF joint origins).
+    pub(crate) fn joint_origins(&self) -> &'static [Se3; 6] {
+        &self.chain().joints
     }
 
     /// `hand_link → tool_link` (the fixed `hand_tool_joint`).
     pub fn hand_from_tool(&self) -> Se3 {
-        match self {
-            RobotModel::Ned => NED_TOOL.transform(),
-            RobotModel::Ned2 => NED2_TOOL.transform(),
-        }
+        self.chain().hand_from_tool
     }
 
     /// Joint limits `(lower, upper)` in rad (URDF, safety margin 0).
