@@ -225,3 +225,49 @@ fn time_offset_rejects_bad_input() {
     };
     assert!(estimate_time_offset_with(&a, &a, 10_000_000, &config).is_err());
 }
+
+#[test]
+fn time_offset_survives_failed_registrations() {
+    // 3 % of the frame rotations are garbage (failed registrations): each
+    // makes two spikes in the frame angular speed.
+    let (gyro, mut frames) = speed_signals(10.0, 0.0437, 11);
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    for frame in frames.iter_mut() {
+        if rng.random_bool(0.03) {
+            frame.1 += rng.random_range(2.0..6.0);
+        }
+    }
+    let est = estimate_time_offset(&gyro, &frames, 200_000_000).expect("estimable");
+    let err_ms = (est.offset_ns as f64 * 1e-9 - 0.0437) * 1e3;
+    assert!(err_ms.abs() < 2.0, "error {err_ms:.3} ms ({est:?})");
+    let plain = TimeOffsetConfig {
+        hampel_threshold: None,
+        ..TimeOffsetConfig::default()
+    };
+    let raw = estimate_time_offset_with(&gyro, &frames, 200_000_000, &plain).expect("estimable");
+    eprintln!(
+        "with spikes: de-spiked error {err_ms:.3} ms (corr {:.3}), raw error {:.3} ms (corr {:.3})",
+        est.correlation,
+        (raw.offset_ns as f64 * 1e-9 - 0.0437) * 1e3,
+        raw.correlation
+    );
+    // The spikes halve the raw correlation; de-spiking restores it.
+    assert!(
+        est.correlation > 0.95 && raw.correlation < 0.7,
+        "{est:?} {raw:?}"
+    );
+}
+
+#[test]
+fn hampel_leaves_clean_signals_alone() {
+    let (gyro, frames) = speed_signals(10.0, 0.0437, 11);
+    let plain = TimeOffsetConfig {
+        hampel_threshold: None,
+        ..TimeOffsetConfig::default()
+    };
+    let with = estimate_time_offset(&gyro, &frames, 200_000_000).expect("estimable");
+    let without =
+        estimate_time_offset_with(&gyro, &frames, 200_000_000, &plain).expect("estimable");
+    assert_eq!(with.offset_ns, without.offset_ns);
+    assert!((with.correlation - without.correlation).abs() < 1e-3);
+}

@@ -6,6 +6,12 @@
 //! by the IMU at `t_imu` is stamped `t_imu + offset_ns` on the frames, so a
 //! frame time maps to IMU time as `t_imu = t_frame − offset_ns`.
 //!
+//! With `f2e_sim`'s ground truth (`imu_time_offset_ns` = d: IMU stamps = true
+//! time + d; `joints_clock_offset_ns` = c: joints stamps = frame time + c):
+//! * `a` = gyro speed, `b` = frame speed (registration rotations): `offset_ns = −d`.
+//! * `a` = frame speed, `b` = arm speed (FK of joints.txt): `offset_ns = c`.
+//! * `a` = gyro speed, `b` = arm speed: `offset_ns = c − d`.
+//!
 //! Method: `b` is resampled on a uniform grid, `a` is linearly interpolated at
 //! the shifted grid times, the Pearson correlation is scanned over lags
 //! (coarse, then at the grid step around the best coarse lag) and the peak is
@@ -26,6 +32,13 @@ pub struct TimeOffsetConfig {
     /// At most this many lags in the coarse scan (the fine scan then works at
     /// the resampling step around the coarse peak).
     pub max_coarse_lags: usize,
+    /// Hampel de-spiking before correlating: a sample further than
+    /// `k · 1.4826 · MAD` from the median of its 2 neighbours on each side (MAD
+    /// of those deviations over the whole signal) is replaced by that median, so
+    /// a few spikes (failed registrations) cannot dominate. `None` disables it.
+    /// Lower values (≈ 4) start clipping genuine sharp features such as the
+    /// V-shaped minima of `|ω|` and bias the offset by ms.
+    pub hampel_threshold: Option<f64>,
 }
 
 impl Default for TimeOffsetConfig {
@@ -34,6 +47,7 @@ impl Default for TimeOffsetConfig {
             resample_step_ns: None,
             min_overlap_fraction: 0.5,
             max_coarse_lags: 400,
+            hampel_threshold: Some(8.0),
         }
     }
 }
@@ -88,6 +102,15 @@ pub fn estimate_time_offset_with(
             )));
         }
         None => (median_interval_ns(a).min(median_interval_ns(b)) / 2).max(100_000),
+    };
+    let (a_owned, b_owned);
+    let (a, b) = match config.hampel_threshold {
+        Some(k) => {
+            a_owned = hampel(a, k);
+            b_owned = hampel(b, k);
+            (a_owned.as_slice(), b_owned.as_slice())
+        }
+        None => (a, b),
     };
     let grid = resample(b, step_ns);
     let scorer = LagScorer {
@@ -210,6 +233,42 @@ fn validate_signal(s: &[(i64, f64)], what: &'static str) -> Result<(), ImuError>
         }
     }
     Ok(())
+}
+
+/// Half-width of the Hampel window, samples.
+const HAMPEL_HALF_WIDTH: usize = 2;
+
+/// `s` with spikes replaced by their local median (see
+/// [`TimeOffsetConfig::hampel_threshold`]); unchanged if the MAD is 0.
+fn hampel(s: &[(i64, f64)], k: f64) -> Vec<(i64, f64)> {
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        }
+    };
+    let mut window = Vec::with_capacity(2 * HAMPEL_HALF_WIDTH + 1);
+    let local: Vec<f64> = (0..s.len())
+        .map(|i| {
+            let lo = i.saturating_sub(HAMPEL_HALF_WIDTH);
+            let hi = (i + HAMPEL_HALF_WIDTH + 1).min(s.len());
+            window.clear();
+            window.extend((lo..hi).filter(|&j| j != i).map(|j| s[j].1));
+            median(&mut window)
+        })
+        .collect();
+    let mut deviations: Vec<f64> = s.iter().zip(&local).map(|(p, m)| (p.1 - m).abs()).collect();
+    let mad = median(&mut deviations) * 1.4826;
+    if mad <= 0.0 {
+        return s.to_vec();
+    }
+    s.iter()
+        .zip(&local)
+        .map(|(&(t, v), &m)| (t, if (v - m).abs() > k * mad { m } else { v }))
+        .collect()
 }
 
 fn median_interval_ns(s: &[(i64, f64)]) -> i64 {
