@@ -60,6 +60,8 @@ const CANAL_MAX_RADIUS_M: f64 = 8e-3;
 const ENTRANCE_WIDENING: f64 = 1.45;
 /// Slices skipped at the deep end (the canal's closing cap or ragged boundary).
 const SKIP_DEEP_SLICES: usize = 2;
+/// The canal axis runs from the entrance to the centreline this deep.
+const AXIS_DEPTH_M: f64 = 8e-3;
 /// Quantile of the per-direction rim heights used as the faceplate level.
 const RIM_QUANTILE: f64 = 0.35;
 /// Lowest faceplate level above the entrance, m.
@@ -142,70 +144,44 @@ struct Canal {
     seen_depth_m: f64,
 }
 
-/// One slice of the canal: centroid and radius statistics.
-struct Slice {
+/// One slab across the canal: centroid and radius statistics.
+struct Slab {
     centroid: Vec3,
     median_radius_m: f64,
     p80_radius_m: f64,
 }
 
-fn slices(
-    points: &[Vec3],
-    tip: &Vec3,
-    axis: &Vec3,
-    line_point: &Vec3,
-    n: usize,
-) -> Vec<Option<Slice>> {
-    (0..n)
-        .map(|k| {
-            let (mut sum, mut radii) = (Vec3::zeros(), Vec::new());
-            for p in points {
-                let back = -(p - tip).dot(axis);
-                if back < k as f64 * SLICE_M || back >= (k + 1) as f64 * SLICE_M {
-                    continue;
-                }
-                let rel = p - line_point;
-                let r = (rel - axis * rel.dot(axis)).norm();
-                if r < CANAL_MAX_RADIUS_M {
-                    sum += p;
-                    radii.push(r);
-                }
-            }
-            if radii.len() < 6 {
-                return None;
-            }
-            radii.sort_by(f64::total_cmp);
-            Some(Slice {
-                centroid: sum / radii.len() as f64,
-                median_radius_m: radii[radii.len() / 2],
-                p80_radius_m: radii[radii.len() * 4 / 5],
-            })
-        })
-        .collect()
-}
-
-/// The canal slices (index, slice) from the deep end outward until the ring
-/// widens, and the index of the first widened slice (the entrance).
-fn tube_slices(s: &[Option<Slice>]) -> (Vec<(usize, &Slice)>, Option<usize>) {
-    let mut tube: Vec<(usize, &Slice)> = Vec::new();
-    for (k, sl) in s.iter().enumerate().skip(SKIP_DEEP_SLICES) {
-        let Some(sl) = sl else { return (tube, Some(k)) };
-        if tube.len() >= 2 {
-            let mut radii: Vec<f64> = tube.iter().map(|(_, t)| t.median_radius_m).collect();
-            radii.sort_by(f64::total_cmp);
-            if sl.p80_radius_m > ENTRANCE_WIDENING * radii[radii.len() / 2] {
-                return (tube, Some(k));
-            }
+/// The slab of `points` of thickness [`SLICE_M`] centred at `center` across `dir`.
+fn slab(points: &[Vec3], center: &Vec3, dir: &Vec3) -> Option<Slab> {
+    let (mut sum, mut radii) = (Vec3::zeros(), Vec::new());
+    for p in points {
+        let rel = p - center;
+        let along = rel.dot(dir);
+        if along.abs() > 0.5 * SLICE_M {
+            continue;
         }
-        tube.push((k, sl));
+        let r = (rel - dir * along).norm();
+        if r < CANAL_MAX_RADIUS_M {
+            sum += p;
+            radii.push(r);
+        }
     }
-    (tube, None)
+    if radii.len() < 6 {
+        return None;
+    }
+    radii.sort_by(f64::total_cmp);
+    Some(Slab {
+        centroid: sum / radii.len() as f64,
+        median_radius_m: radii[radii.len() / 2],
+        p80_radius_m: radii[radii.len() * 4 / 5],
+    })
 }
 
+/// Tracks the canal centreline from its deep end outward, one slab at a
+/// time, re-centring each slab on its centroid (so it follows bends), until
+/// the slab widens into the concha: that is the entrance. The axis is the
+/// direction from the entrance to the centreline 8 mm deeper.
 fn fit_canal(points: &[Vec3], tip: &Vec3, outward: &Vec3) -> Result<Canal, EarplugError> {
-    let n_slices = (2.0 * CANAL_SEARCH_M / SLICE_M) as usize;
-    let mut axis = -outward;
-    // Start the line at the centroid of the deepest 3 mm (the canal end).
     let deep: Vec<&Vec3> = points
         .iter()
         .filter(|p| {
@@ -214,53 +190,72 @@ fn fit_canal(points: &[Vec3], tip: &Vec3, outward: &Vec3) -> Result<Canal, Earpl
             h < 3e-3 && (rel - outward * h).norm() < CANAL_MAX_RADIUS_M
         })
         .collect();
-    let mut line_point = deep.iter().copied().sum::<Vec3>() / deep.len().max(1) as f64;
-    let mut result = None;
-    for _ in 0..5 {
-        let s = slices(points, tip, &axis, &line_point, n_slices);
-        let (tube, entrance_k) = tube_slices(&s);
-        if tube.len() < 2 {
+    let mut center = deep.iter().copied().sum::<Vec3>() / deep.len().max(1) as f64;
+    let mut dir = *outward;
+    let mut line = vec![center];
+    let mut radii: Vec<f64> = Vec::new();
+    let max_steps = (2.0 * CANAL_SEARCH_M / SLICE_M) as usize;
+    let mut entrance = None;
+    for step in 0..max_steps {
+        let guess = center + dir * SLICE_M;
+        let Some(sl) = slab(points, &guess, &dir) else {
+            entrance = Some(center);
+            break;
+        };
+        if step >= SKIP_DEEP_SLICES && radii.len() >= 2 {
+            let mut sorted = radii.clone();
+            sorted.sort_by(f64::total_cmp);
+            if sl.p80_radius_m > ENTRANCE_WIDENING * sorted[sorted.len() / 2] {
+                entrance = Some(center);
+                break;
+            }
+        }
+        if step >= SKIP_DEEP_SLICES {
+            radii.push(sl.median_radius_m);
+        }
+        // Re-centre within the slab plane, then update the direction smoothly.
+        let rel = sl.centroid - guess;
+        let next = guess + (rel - dir * rel.dot(&dir));
+        let step_dir = (next - center).normalize();
+        dir = (dir + step_dir).normalize();
+        if dir.dot(outward) < 0.3 {
             return Err(EarplugError::AnatomyNotFound(
-                "the canal is too short to see".into(),
+                "the canal track turned away from the outward direction".into(),
             ));
         }
-        let centroids: Vec<Vec3> = tube.iter().take(10).map(|(_, t)| t.centroid).collect();
-        let mean = centroids.iter().sum::<Vec3>() / centroids.len() as f64;
-        if centroids.len() >= 3 {
-            let mut cov = nalgebra::Matrix3::zeros();
-            for c in &centroids {
-                let d = c - mean;
-                cov += d * d.transpose();
-            }
-            let eig = cov.symmetric_eigen();
-            let dir: Vec3 = eig.eigenvectors.column(eig.eigenvalues.imax()).into_owned();
-            let dir = if dir.dot(outward) > 0.0 { -dir } else { dir };
-            // Accept only plausible axes (within 60 degrees of into-the-head).
-            if dir.dot(&-outward) > 0.5 {
-                axis = dir.normalize();
-            }
-        }
-        line_point = mean;
-        let Some(entrance_k) = entrance_k else {
-            result = None;
-            continue;
-        };
-        let mut radii: Vec<f64> = tube.iter().map(|(_, t)| t.median_radius_m).collect();
-        radii.sort_by(f64::total_cmp);
-        let radius_m = radii[radii.len() / 2];
-        let back = entrance_k as f64 * SLICE_M;
-        let tip_on_axis = line_point + axis * (tip - line_point).dot(&axis);
-        result = Some(Canal {
-            entrance: tip_on_axis - axis * back,
-            axis,
-            radius_m,
-            seen_depth_m: back,
-        });
+        center = next;
+        line.push(center);
     }
-    result.ok_or_else(|| {
-        EarplugError::AnatomyNotFound(
+    let Some(entrance) = entrance else {
+        return Err(EarplugError::AnatomyNotFound(
             "no canal: the deepest region does not open into a wider bowl".into(),
-        )
+        ));
+    };
+    if radii.len() < 2 {
+        return Err(EarplugError::AnatomyNotFound(
+            "the canal is too short to see".into(),
+        ));
+    }
+    // Arc length from the entrance back along the track.
+    let mut depth = 0.0;
+    let mut deep_point = entrance;
+    let mut seen = 0.0;
+    for w in line.windows(2).rev() {
+        depth += (w[1] - w[0]).norm();
+        seen = depth;
+        if depth <= AXIS_DEPTH_M {
+            deep_point = w[0];
+        }
+    }
+    let axis = (deep_point - entrance)
+        .try_normalize(1e-9)
+        .unwrap_or(-outward);
+    radii.sort_by(f64::total_cmp);
+    Ok(Canal {
+        entrance,
+        axis,
+        radius_m: radii[radii.len() / 2],
+        seen_depth_m: seen + SKIP_DEEP_SLICES as f64 * SLICE_M,
     })
 }
 

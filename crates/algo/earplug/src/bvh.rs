@@ -15,6 +15,9 @@ use f2e_geom::{TriangleMesh, Vec3};
 
 use crate::closest_point_triangle::{TriangleFeature, closest_point_triangle};
 
+/// Boundary hits are signed by the triangles within this factor of the distance.
+const BOUNDARY_VOTE_FACTOR: f64 = 1.5;
+
 /// Triangles per leaf.
 const LEAF_SIZE: usize = 4;
 
@@ -53,6 +56,10 @@ pub struct TriangleBvh {
     /// Per vertex, the angle-weighted pseudonormal.
     vertex_normals: Vec<Vec3>,
     indices: Vec<[u32; 3]>,
+    /// Per triangle, whether each edge is used by this triangle only.
+    boundary_edge: Vec<[bool; 3]>,
+    /// Per vertex, whether it touches a boundary edge.
+    boundary_vertex: Vec<bool>,
 }
 
 impl TriangleBvh {
@@ -74,7 +81,10 @@ impl TriangleBvh {
         if !tris.is_empty() {
             build(&tris, &centroids, &mut order, &mut nodes, 0, 0, tris.len());
         }
+        let (boundary_edge, boundary_vertex) = boundaries(mesh);
         Self {
+            boundary_edge,
+            boundary_vertex,
             tris,
             order,
             nodes,
@@ -155,11 +165,63 @@ impl TriangleBvh {
 
     /// Signed distance to the mesh, positive on the side the normals point to,
     /// or `None` when nothing lies within `max_dist_m`.
+    ///
+    /// When the closest feature lies on an open boundary (where the
+    /// pseudonormal says nothing about the far side, e.g. a seam between
+    /// surface pieces), the sign is a vote of the triangles within
+    /// `BOUNDARY_VOTE_FACTOR` times the distance, each by the side of its
+    /// plane the query is on, weighted by area over squared distance.
     pub fn signed_distance(&self, p: &Vec3, max_dist_m: f64) -> Option<f64> {
         let hit = self.closest_point(p, max_dist_m)?;
         let d = hit.distance_sq.sqrt();
-        let side = (p - hit.point).dot(&self.hit_normal(&hit));
+        let side = if self.on_boundary(&hit) {
+            self.sign_vote(p, d * BOUNDARY_VOTE_FACTOR + 1e-4)
+        } else {
+            (p - hit.point).dot(&self.hit_normal(&hit))
+        };
         Some(if side < 0.0 { -d } else { d })
+    }
+
+    /// Whether `hit` lies on an open boundary (edge of one triangle, or a vertex touching one).
+    pub fn on_boundary(&self, hit: &ClosestHit) -> bool {
+        match hit.feature {
+            TriangleFeature::Face => false,
+            TriangleFeature::Edge(k) => self.boundary_edge[hit.triangle][k as usize],
+            TriangleFeature::Vertex(k) => {
+                self.boundary_vertex[self.indices[hit.triangle][k as usize] as usize]
+            }
+        }
+    }
+
+    /// Area/distance²-weighted vote of the sides of the triangles within `radius_m`.
+    fn sign_vote(&self, p: &Vec3, radius_m: f64) -> f64 {
+        let r2 = radius_m * radius_m;
+        let mut vote = 0.0;
+        let mut stack = vec![0u32];
+        while let Some(ni) = stack.pop() {
+            let node = &self.nodes[ni as usize];
+            if box_distance_sq(p, node) > r2 {
+                continue;
+            }
+            if node.count > 0 {
+                for slot in node.start..node.start + node.count {
+                    let t = self.order[slot as usize] as usize;
+                    let (q, _) = closest_point_triangle(p, &self.tris[t]);
+                    let dq2 = (q - p).norm_squared();
+                    if dq2 > r2 {
+                        continue;
+                    }
+                    let tri = &self.tris[t];
+                    let area = 0.5 * (tri[1] - tri[0]).cross(&(tri[2] - tri[0])).norm();
+                    let side = (p - q).dot(&self.face_normals[t]);
+                    vote += area / (dq2 + 1e-12) * side.signum();
+                }
+            } else {
+                stack.push(node.start);
+                stack.push(node.start + 1);
+            }
+        }
+        vote
     }
 
     /// The first intersection of the ray `origin + t * dir` (`dir` need not be
@@ -299,6 +361,34 @@ fn ray_triangle(origin: &Vec3, dir: &Vec3, tri: &[Vec3; 3]) -> Option<f64> {
         return None;
     }
     Some(e2.dot(&qv) * inv)
+}
+
+/// Boundary flags of edges (per triangle corner) and vertices.
+fn boundaries(mesh: &TriangleMesh) -> (Vec<[bool; 3]>, Vec<bool>) {
+    let mut count: HashMap<(u32, u32), u32> = HashMap::with_capacity(mesh.triangles.len() * 3 / 2);
+    for idx in &mesh.triangles {
+        for k in 0..3 {
+            let (a, b) = (idx[k], idx[(k + 1) % 3]);
+            *count.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    let mut vertex = vec![false; mesh.vertices.len()];
+    let edges = mesh
+        .triangles
+        .iter()
+        .map(|idx| {
+            [0, 1, 2].map(|k| {
+                let (a, b) = (idx[k], idx[(k + 1) % 3]);
+                let boundary = count.get(&(a.min(b), a.max(b))).copied().unwrap_or(0) == 1;
+                if boundary {
+                    vertex[a as usize] = true;
+                    vertex[b as usize] = true;
+                }
+                boundary
+            })
+        })
+        .collect();
+    (edges, vertex)
 }
 
 type Pseudonormals = (Vec<Vec3>, Vec<[Vec3; 3]>, Vec<Vec3>);

@@ -18,6 +18,7 @@ use rayon::prelude::*;
 use crate::anatomy::{EarAnatomy, orthonormal_pair};
 use crate::bvh::TriangleBvh;
 use crate::error::EarplugError;
+use crate::orientation::orient_consistently;
 use crate::primitives::{capped_cylinder, capsule, half_space, segment_distance};
 use crate::sdf_grid::SdfGrid;
 use crate::wall_thickness::wall_thickness;
@@ -306,7 +307,14 @@ pub fn build_earplug(
             "the ear mesh has no triangles".into(),
         ));
     }
-    let bvh = TriangleBvh::new(ear);
+    let (ear, flipped) = orient_consistently(ear);
+    if flipped > 0 {
+        tracing::warn!(
+            flipped,
+            "ear model had inconsistently wound triangles; repaired"
+        );
+    }
+    let bvh = TriangleBvh::new(&ear);
     let layout = PlugLayout::new(anatomy, config);
     let skin_sd = |p: &Vec3| {
         bvh.signed_distance(p, f64::INFINITY)

@@ -13,6 +13,7 @@
 //! | [`bvh`] | [`TriangleBvh`]: closest point, pseudonormal signed distance and ray hits on a triangle mesh |
 //! | [`closest_point_triangle`] | closest point on one triangle and its feature |
 //! | [`sdf_grid`] | [`SdfGrid`]: dense sampling, connected-component selection, marching-cubes extraction |
+//! | [`orientation`] | [`orientation::orient_consistently`]: repairs wrongly wound triangles of the ear model |
 //! | [`primitives`] | capsule, cylinder, box and half-space distances |
 //! | [`wall_thickness`] | inward ray-cast wall thickness |
 //! | [`error`] | [`EarplugError`] |
@@ -24,6 +25,7 @@ pub mod closest_point_triangle;
 pub mod earplug;
 pub mod error;
 pub mod mould;
+pub mod orientation;
 pub mod primitives;
 pub mod sdf_grid;
 pub mod wall_thickness;
