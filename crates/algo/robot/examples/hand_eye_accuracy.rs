@@ -10,20 +10,34 @@ use rand_distr::{Distribution, Normal};
 
 fn main() {
     let x = Se3::new(So3::from_rpy(1.2, -0.4, 2.0), Vec3::new(0.03, -0.05, 0.08));
-    println!("hand-eye (A X = X B), motions from Ned poses around home, 20 seeds each");
-    println!("noise_rot_deg noise_trans_mm motions | rot_err_deg mean/max | trans_err_mm mean/max");
-    for &(sigma_deg, sigma_mm) in &[
-        (0.0f64, 0.0f64),
-        (0.02, 0.1),
-        (0.05, 0.2),
-        (0.1, 0.5),
-        (0.2, 1.0),
+    println!(
+        "hand-eye (A X = X B), motions between random Ned poses near home (±0.4 rad), 20 seeds each"
+    );
+    println!("camera-motion noise per axis; joints behind A with encoder noise 0 or 1e-3 rad");
+    println!(
+        "noise_rot_deg noise_trans_mm joint_noise_rad motions | rot_err_deg mean/max | trans_err_mm mean/max"
+    );
+    for &(sigma_deg, sigma_mm, joint_noise) in &[
+        (0.0f64, 0.0f64, 0.0f64),
+        (0.02, 0.1, 0.0),
+        (0.05, 0.2, 0.0),
+        (0.1, 0.5, 0.0),
+        (0.2, 1.0, 0.0),
+        (0.05, 0.2, 1e-3),
+        (0.1, 0.5, 1e-3),
     ] {
         for &n in &[10usize, 40, 100] {
             let (mut rs, mut ts) = (Vec::new(), Vec::new());
             for seed in 0..20 {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                let motions = arm_motions(&mut rng, &x, n, sigma_deg.to_radians(), sigma_mm * 1e-3);
+                let motions = arm_motions(
+                    &mut rng,
+                    &x,
+                    n,
+                    sigma_deg.to_radians(),
+                    sigma_mm * 1e-3,
+                    joint_noise,
+                );
                 let result = match hand_eye_ax_xb(&motions) {
                     Ok(r) => r,
                     Err(e) => {
@@ -36,7 +50,7 @@ fn main() {
                 ts.push(d.translation.norm() * 1e3);
             }
             println!(
-                "{sigma_deg:>13} {sigma_mm:>14} {n:>7} | {:>8.4} / {:>8.4} | {:>8.4} / {:>8.4}",
+                "{sigma_deg:>13} {sigma_mm:>14} {joint_noise:>15} {n:>7} | {:>8.4} / {:>8.4} | {:>8.4} / {:>8.4}",
                 mean(&rs),
                 max(&rs),
                 mean(&ts),
@@ -75,27 +89,34 @@ fn main() {
     }
 }
 
-/// Motions between Ned poses (random joints near home), camera motions noisy.
+/// Motions between Ned poses (random joints near home): camera motions with
+/// Gaussian noise, arm motions from joints with encoder noise `joint_noise`.
 fn arm_motions(
     rng: &mut ChaCha8Rng,
     x: &Se3,
     n: usize,
     sigma_rot: f64,
     sigma_trans: f64,
+    joint_noise: f64,
 ) -> Vec<(Se3, Se3)> {
     let model = RobotModel::Ned;
     let home = RobotModel::home_rad();
     let rot = Normal::new(0.0, sigma_rot.max(1e-300)).expect("sigma");
     let trans = Normal::new(0.0, sigma_trans.max(1e-300)).expect("sigma");
+    let enc = Normal::new(0.0, joint_noise.max(1e-300)).expect("sigma");
+    // (true pose, pose from noisy encoder readings)
     let pose = |rng: &mut ChaCha8Rng| {
-        let q: [f64; 6] = std::array::from_fn(|k| home[k] + rng.random_range(-0.4..0.4));
-        model.base_from_tool(&model.clamp_to_limits(&q))
+        let q = model.clamp_to_limits(&std::array::from_fn(|k| {
+            home[k] + rng.random_range(-0.4..0.4)
+        }));
+        let q_read: [f64; 6] = std::array::from_fn(|k| q[k] + enc.sample(rng));
+        (model.base_from_tool(&q), model.base_from_tool(&q_read))
     };
     (0..n)
         .map(|_| {
-            let (fi, fj) = (pose(rng), pose(rng));
-            let a = fi.inverse() * fj;
-            let b = x.inverse() * a * *x;
+            let ((fi, fi_read), (fj, fj_read)) = (pose(rng), pose(rng));
+            let a = fi_read.inverse() * fj_read;
+            let b = x.inverse() * (fi.inverse() * fj) * *x;
             let noise = Se3::exp(&Vec6::from_fn(|k, _| {
                 if k < 3 {
                     trans.sample(rng)

@@ -110,3 +110,50 @@ fn errors_on_too_few_or_pure_translations() {
         Err(RobotError::NonFinite(_))
     ));
 }
+
+#[test]
+fn meets_target_with_arm_encoder_noise() {
+    // Motions between random Ned poses; the arm side from joints with 1e-3 rad
+    // encoder noise, the camera side with 0.05° / 0.2 mm registration noise.
+    use f2e_robot::RobotModel;
+    let model = RobotModel::Ned;
+    let x = known_flange_from_camera();
+    let home = RobotModel::home_rad();
+    for seed in 0..5 {
+        let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
+        let enc = Normal::new(0.0, 1e-3).expect("sigma");
+        let rot = Normal::new(0.0, 0.05f64.to_radians()).expect("sigma");
+        let trans = Normal::new(0.0, 2e-4).expect("sigma");
+        let pose = |rng: &mut ChaCha8Rng| {
+            let q = model.clamp_to_limits(&std::array::from_fn(|k| {
+                home[k] + rng.random_range(-0.4..0.4)
+            }));
+            let q_read: [f64; 6] = std::array::from_fn(|k| q[k] + enc.sample(rng));
+            (model.base_from_tool(&q), model.base_from_tool(&q_read))
+        };
+        let motions: Vec<(Se3, Se3)> = (0..100)
+            .map(|_| {
+                let ((fi, fi_read), (fj, fj_read)) = (pose(&mut rng), pose(&mut rng));
+                let noise = Se3::exp(&Vec6::from_fn(|k, _| {
+                    if k < 3 {
+                        trans.sample(&mut rng)
+                    } else {
+                        rot.sample(&mut rng)
+                    }
+                }));
+                (
+                    fi_read.inverse() * fj_read,
+                    x.inverse() * fi.inverse() * fj * x * noise,
+                )
+            })
+            .collect();
+        let result = hand_eye_ax_xb(&motions).expect("well posed");
+        let (r, t) = errors(&result.flange_from_camera);
+        assert!(
+            r.to_degrees() < 0.2 && t < 5e-4,
+            "seed {seed}: {}° {} mm",
+            r.to_degrees(),
+            t * 1e3
+        );
+    }
+}
