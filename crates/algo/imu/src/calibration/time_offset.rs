@@ -78,6 +78,13 @@ pub fn estimate_time_offset(
 /// Estimates `offset_ns` with `b(t) ≈ a(t − offset_ns)`, `|offset_ns| ≤ max_offset_ns`,
 /// for signals given as `(timestamp_ns, value)` with strictly increasing times.
 ///
+/// The signals must overlap by at least `min_overlap_fraction` of `b` at the
+/// true lag. Clocks on different epochs (boot time vs Unix time) must be
+/// brought within `max_offset_ns` first, e.g. by subtracting the difference of
+/// the start times from `b` and adding it back to the result. The coarse scan
+/// uses at most `max_coarse_lags` lags, so a search of ±5 s steps by 25 ms
+/// before refining; the angular-speed peak is several 100 ms wide, which is fine.
+///
 /// Errors: fewer than 4 samples in either signal; unsorted or non-finite input;
 /// `max_offset_ns <= 0` or a non-positive resampling step; no lag with enough
 /// overlap or a constant signal (degenerate).
