@@ -15,12 +15,20 @@ pub struct TerminalProgress {
 impl TerminalProgress {
     /// Bars on a terminal, lines elsewhere; `prefix` names the job (batch mode).
     pub fn new(prefix: &str) -> Self {
-        Self { bar: Mutex::new(None), tty: std::io::stderr().is_terminal(), prefix: prefix.to_string() }
+        Self {
+            bar: Mutex::new(None),
+            tty: std::io::stderr().is_terminal(),
+            prefix: prefix.to_string(),
+        }
     }
 
     /// Never draws bars (used when several jobs run at once).
     pub fn lines(prefix: &str) -> Self {
-        Self { bar: Mutex::new(None), tty: false, prefix: prefix.to_string() }
+        Self {
+            bar: Mutex::new(None),
+            tty: false,
+            prefix: prefix.to_string(),
+        }
     }
 }
 
@@ -30,7 +38,11 @@ impl f2e_pipeline::Progress for TerminalProgress {
             eprintln!("{}{name} ...", self.prefix);
             return;
         }
-        let bar = if total_steps > 0 { ProgressBar::new(total_steps) } else { ProgressBar::new_spinner() };
+        let bar = if total_steps > 0 {
+            ProgressBar::new(total_steps)
+        } else {
+            ProgressBar::new_spinner()
+        };
         let style = if total_steps > 0 {
             ProgressStyle::with_template("{prefix:>12} [{bar:30}] {pos}/{len} {elapsed}")
         } else {

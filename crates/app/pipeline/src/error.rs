@@ -31,6 +31,9 @@ pub enum PipelineError {
 impl PipelineError {
     /// A stage failure.
     pub fn stage(stage: &'static str, err: impl std::fmt::Display) -> Self {
-        Self::Stage { stage, message: err.to_string() }
+        Self::Stage {
+            stage,
+            message: err.to_string(),
+        }
     }
 }

@@ -2,7 +2,7 @@
 //! `groundtruth/`: trajectory (ATE/RPE), ear surface (Chamfer, accuracy,
 //! completeness) in the true frame.
 
-use f2e_geom::{Se3, TriangleMesh, Vec3};
+use f2e_geom::{PinholeCamera, Se3, TriangleMesh, Vec3};
 
 /// Radius of the ear region the surface metrics look at, metres.
 pub const EAR_REGION_RADIUS_M: f64 = 0.025;
@@ -28,17 +28,42 @@ impl EvalReport {
     pub fn rows(&self) -> Vec<(String, String)> {
         let mut rows = Vec::new();
         if let Some(t) = &self.trajectory {
-            rows.push(("trajectory ATE (RMSE)".into(), format!("{:.3} mm", t.ate_m.rmse * 1e3)));
-            rows.push(("trajectory ATE (max)".into(), format!("{:.3} mm", t.ate_m.max * 1e3)));
-            rows.push(("RPE translation (RMSE)".into(), format!("{:.3} mm", t.rpe_translation_m.rmse * 1e3)));
-            rows.push(("RPE rotation (RMSE)".into(), format!("{:.3} deg", t.rpe_rotation_deg.rmse)));
+            rows.push((
+                "trajectory ATE (RMSE)".into(),
+                format!("{:.3} mm", t.ate_m.rmse * 1e3),
+            ));
+            rows.push((
+                "trajectory ATE (max)".into(),
+                format!("{:.3} mm", t.ate_m.max * 1e3),
+            ));
+            rows.push((
+                "RPE translation (RMSE)".into(),
+                format!("{:.3} mm", t.rpe_translation_m.rmse * 1e3),
+            ));
+            rows.push((
+                "RPE rotation (RMSE)".into(),
+                format!("{:.3} deg", t.rpe_rotation_deg.rmse),
+            ));
         }
         if let Some(s) = &self.surface {
             rows.push(("ear Chamfer".into(), format!("{:.3} mm", s.chamfer_m * 1e3)));
-            rows.push(("ear accuracy (mean)".into(), format!("{:.3} mm", s.accuracy_mean_m * 1e3)));
-            rows.push(("ear completeness (mean)".into(), format!("{:.3} mm", s.completeness_mean_m * 1e3)));
-            for (th, c) in s.thresholds_m.iter().zip(&s.completeness_fraction) {
-                rows.push((format!("ear completeness @ {:.2} mm", th * 1e3), format!("{:.1} %", c * 100.0)));
+            rows.push((
+                "ear accuracy (mean)".into(),
+                format!("{:.3} mm", s.accuracy_mean_m * 1e3),
+            ));
+            rows.push((
+                "ear completeness (mean)".into(),
+                format!("{:.3} mm", s.completeness_mean_m * 1e3),
+            ));
+            rows.push((
+                "ear 95th percentile".into(),
+                format!("{:.3} mm", s.p95_m * 1e3),
+            ));
+            for t in &s.thresholds {
+                rows.push((
+                    format!("ear completeness @ {:.2} mm", t.threshold_m * 1e3),
+                    format!("{:.1} %", t.completeness * 100.0),
+                ));
             }
         }
         for n in &self.notes {
@@ -50,19 +75,30 @@ impl EvalReport {
 
 fn vec3_of(v: &serde_json::Value) -> Option<Vec3> {
     let a = v.as_array()?;
-    Some(Vec3::new(a.first()?.as_f64()?, a.get(1)?.as_f64()?, a.get(2)?.as_f64()?))
+    Some(Vec3::new(
+        a.first()?.as_f64()?,
+        a.get(1)?.as_f64()?,
+        a.get(2)?.as_f64()?,
+    ))
 }
 
-/// Compares the outputs of a reconstruction with the ground truth.
+/// Compares the outputs of a reconstruction with the ground truth. With the
+/// recording's `camera`, completeness counts only the part of the true
+/// surface some true camera pose could see (never-seen canal and the back of
+/// the pinna excluded).
 pub fn evaluate_outputs(
     gt: &f2e_io::GroundTruth,
+    camera: Option<&PinholeCamera>,
     world_from_camera: &[(i64, Se3)],
     ear: &TriangleMesh,
     _plug: Option<&TriangleMesh>,
     _earplug: &f2e_earplug::EarplugConfig,
 ) -> EvalReport {
     let mut notes = Vec::new();
-    let est: Vec<(f64, Se3)> = world_from_camera.iter().map(|(t, p)| (*t as f64 * 1e-9, *p)).collect();
+    let est: Vec<(f64, Se3)> = world_from_camera
+        .iter()
+        .map(|(t, p)| (*t as f64 * 1e-9, *p))
+        .collect();
     let trajectory = f2e_eval::evaluate_trajectory(&est, &gt.world_from_camera);
     if trajectory.is_none() {
         notes.push("trajectory: too few poses matched the ground truth by timestamp".into());
@@ -71,14 +107,52 @@ pub fn evaluate_outputs(
     let mut surface = None;
     if let Some(t) = &trajectory {
         let est_from_gt = t.gt_from_est.inverse();
-        aligned_truth_positions = gt.world_from_camera.iter().map(|(_, p)| est_from_gt * p.translation).collect();
-        match (&gt.surface, gt.truth.get("ear_center_in_world").and_then(vec3_of)) {
+        aligned_truth_positions = gt
+            .world_from_camera
+            .iter()
+            .map(|(_, p)| est_from_gt * p.translation)
+            .collect();
+        match (
+            &gt.surface,
+            gt.truth.get("ear_center_in_world").and_then(vec3_of),
+        ) {
             (Some(reference), Some(center)) => {
                 let ear_in_truth = ear.transformed(&t.gt_from_est);
-                surface = Some(f2e_surface::surface_metrics(&ear_in_truth, reference, &center, EAR_REGION_RADIUS_M, &SURFACE_THRESHOLDS_M));
+                let mask = camera.map(|cam| {
+                    let views: Vec<(PinholeCamera, Se3)> = gt
+                        .world_from_camera
+                        .iter()
+                        .map(|(_, p)| (*cam, *p))
+                        .collect();
+                    f2e_surface::metrics::visible_triangles(
+                        reference,
+                        &views,
+                        Some((center, EAR_REGION_RADIUS_M)),
+                        &Default::default(),
+                    )
+                });
+                let config = f2e_surface::metrics::SurfaceMetricsConfig {
+                    thresholds_m: SURFACE_THRESHOLDS_M.to_vec(),
+                    ..Default::default()
+                };
+                surface = Some(f2e_surface::metrics::surface_metrics_with(
+                    &ear_in_truth,
+                    reference,
+                    mask.as_deref(),
+                    &center,
+                    EAR_REGION_RADIUS_M,
+                    &config,
+                ));
             }
-            _ => notes.push("surface: groundtruth/surface.ply or truth.json ear_center_in_world missing".into()),
+            _ => notes.push(
+                "surface: groundtruth/surface.ply or truth.json ear_center_in_world missing".into(),
+            ),
         }
     }
-    EvalReport { trajectory, surface, notes, aligned_truth_positions }
+    EvalReport {
+        trajectory,
+        surface,
+        notes,
+        aligned_truth_positions,
+    }
 }

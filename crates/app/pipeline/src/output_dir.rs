@@ -12,7 +12,10 @@ pub struct StagingDir {
 }
 
 fn file_err(path: &Path, source: std::io::Error) -> PipelineError {
-    PipelineError::File { path: path.display().to_string(), source }
+    PipelineError::File {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 impl StagingDir {
@@ -23,13 +26,20 @@ impl StagingDir {
             _ => PathBuf::from("."),
         };
         std::fs::create_dir_all(&parent).map_err(|e| file_err(&parent, e))?;
-        let name = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+        let name = dest
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "out".into());
         let staging = parent.join(format!(".{name}.partial-{}", std::process::id()));
         if staging.exists() {
             std::fs::remove_dir_all(&staging).map_err(|e| file_err(&staging, e))?;
         }
         std::fs::create_dir_all(&staging).map_err(|e| file_err(&staging, e))?;
-        Ok(Self { staging, dest: dest.to_path_buf(), committed: false })
+        Ok(Self {
+            staging,
+            dest: dest.to_path_buf(),
+            committed: false,
+        })
     }
 
     /// Where to write files now.

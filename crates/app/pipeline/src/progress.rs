@@ -29,11 +29,19 @@ pub(crate) struct StageTimer<'a> {
 
 impl<'a> StageTimer<'a> {
     pub(crate) fn new(progress: &'a dyn Progress) -> Self {
-        Self { progress, seconds: Vec::new() }
+        Self {
+            progress,
+            seconds: Vec::new(),
+        }
     }
 
     /// Runs `f` as stage `name`.
-    pub(crate) fn run<T>(&mut self, name: &str, total: u64, f: impl FnOnce(&dyn Progress) -> T) -> T {
+    pub(crate) fn run<T>(
+        &mut self,
+        name: &str,
+        total: u64,
+        f: impl FnOnce(&dyn Progress) -> T,
+    ) -> T {
         self.progress.stage(name, total);
         let start = std::time::Instant::now();
         let out = f(self.progress);

@@ -10,6 +10,9 @@ use crate::report::{self, ReportData, ViewerMesh};
 use f2e_geom::{Se3, TriangleMesh, Vec3};
 use std::path::{Path, PathBuf};
 
+/// Radius around the point the cameras look at that holds the ear, metres.
+pub const EAR_CROP_RADIUS_M: f64 = 0.035;
+
 /// What a reconstruction produced; written as `summary.json`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ReconstructSummary {
@@ -51,34 +54,65 @@ pub fn reconstruct(
 ) -> Result<ReconstructSummary, PipelineError> {
     let start = std::time::Instant::now();
     let mut timer = StageTimer::new(progress);
-    let options = f2e_io::ReadOptions { load_images: true, max_depth_m: config.read.max_depth_m, ..Default::default() };
-    let rec = timer.run("read", 0, |_| f2e_io::read_recording(recording_dir, &options))?;
+    let options = f2e_io::ReadOptions {
+        load_images: true,
+        max_depth_m: config.read.max_depth_m,
+        ..Default::default()
+    };
+    let rec = timer.run("read", 0, |_| {
+        f2e_io::read_recording(recording_dir, &options)
+    })?;
     if rec.frames.len() < 2 {
-        return Err(PipelineError::stage("read", format!("{} has {} usable frames; at least 2 are needed", recording_dir.display(), rec.frames.len())));
+        return Err(PipelineError::stage(
+            "read",
+            format!(
+                "{} has {} usable frames; at least 2 are needed",
+                recording_dir.display(),
+                rec.frames.len()
+            ),
+        ));
     }
     let mut warnings = rec.warnings.clone();
 
-    let traj = timer.run("trajectory", rec.frames.len() as u64, |_| {
-        crate::trajectory::estimate_trajectory(&rec, &config.trajectory)
-    }).map_err(|e| PipelineError::stage("trajectory", e))?;
+    let traj = timer
+        .run("trajectory", rec.frames.len() as u64, |_| {
+            crate::trajectory::estimate_trajectory(&rec, &config.trajectory)
+        })
+        .map_err(|e| PipelineError::stage("trajectory", e))?;
     warnings.extend(traj.warnings.iter().cloned());
     let poses: Vec<Se3> = traj.world_from_camera.iter().map(|(_, p)| *p).collect();
 
-    let fused = timer.run("tsdf", rec.frames.len() as u64, |p| fuse(&rec, &poses, config, p))?;
+    let fused = timer.run("tsdf", rec.frames.len() as u64, |p| {
+        fuse(&rec, &poses, config, p)
+    })?;
 
-    let region = f2e_surface::estimate_ear_region(&poses, &fused);
-    let ear = timer.run("ear model", 0, |_| f2e_surface::ear_model(&fused, &region, &config.ear))
+    let region = f2e_surface::estimate_ear_region(&poses, EAR_CROP_RADIUS_M)
+        .map_err(|e| PipelineError::stage("ear model", e))?;
+    let ear = timer
+        .run("ear model", 0, |_| {
+            f2e_surface::ear_model(&fused, &region, &config.ear)
+        })
         .map_err(|e| PipelineError::stage("ear model", e))?;
 
     let plug = timer.run("earplug", 0, |_| -> Result<_, PipelineError> {
-        let hint = f2e_earplug::EarHint { center: region.center_in_world, outward: region.outward_in_world };
-        let anatomy = f2e_earplug::detect_anatomy(&ear.mesh, Some(&hint)).map_err(|e| PipelineError::stage("earplug", e))?;
-        f2e_earplug::build_earplug(&ear.mesh, &anatomy, &config.earplug).map_err(|e| PipelineError::stage("earplug", e))
+        let hint = f2e_earplug::EarHint {
+            ear_center: region.center_in_world,
+            outward: region.outward_in_world,
+        };
+        let anatomy = f2e_earplug::detect_anatomy(&ear.mesh, Some(&hint))
+            .map_err(|e| PipelineError::stage("earplug", e))?;
+        f2e_earplug::build_earplug(&ear.mesh, &anatomy, &config.earplug)
+            .map_err(|e| PipelineError::stage("earplug", e))
     })?;
 
     let mould = if config.output.mould {
-        Some(timer.run("mould", 0, |_| f2e_earplug::build_mould(&plug.mesh, &config.mould))
-            .map_err(|e| PipelineError::stage("mould", e))?)
+        Some(
+            timer
+                .run("mould", 0, |_| {
+                    f2e_earplug::build_mould(&plug.mesh, &config.mould)
+                })
+                .map_err(|e| PipelineError::stage("mould", e))?,
+        )
     } else {
         None
     };
@@ -88,27 +122,53 @@ pub fn reconstruct(
     let dir = staging.path().to_path_buf();
     let mut outputs = Vec::new();
     timer.run("write", 0, |_| -> Result<(), PipelineError> {
-        let stamped: Vec<(f64, Se3)> = traj.world_from_camera.iter().map(|(t, p)| (*t as f64 * 1e-9, *p)).collect();
+        let stamped: Vec<(f64, Se3)> = traj
+            .world_from_camera
+            .iter()
+            .map(|(t, p)| (*t as f64 * 1e-9, *p))
+            .collect();
         f2e_io::write_tum(&dir.join("trajectory.tum"), &stamped)?;
         write_json(&dir.join("calibration.json"), &traj.calibration)?;
         f2e_io::write_ply_mesh(&dir.join("ear.ply"), &ear.mesh, true)?;
         f2e_io::write_stl(&dir.join("ear.stl"), &ear.mesh)?;
         f2e_io::write_stl(&dir.join("earplug.stl"), &plug.mesh)?;
         f2e_io::write_3mf(&dir.join("earplug.3mf"), &[("earplug", &plug.mesh)])?;
-        outputs.extend(["trajectory.tum", "calibration.json", "ear.ply", "ear.stl", "earplug.stl", "earplug.3mf"].map(String::from));
+        outputs.extend(
+            [
+                "trajectory.tum",
+                "calibration.json",
+                "ear.ply",
+                "ear.stl",
+                "earplug.stl",
+                "earplug.3mf",
+            ]
+            .map(String::from),
+        );
         if let Some(m) = &mould {
-            f2e_io::write_stl(&dir.join("mould_a.stl"), &m.half_a)?;
-            f2e_io::write_stl(&dir.join("mould_b.stl"), &m.half_b)?;
-            f2e_io::write_3mf(&dir.join("mould.3mf"), &[("mould_a", &m.print_a), ("mould_b", &m.print_b)])?;
-            outputs.extend(["mould_a.stl", "mould_b.stl", "mould.3mf"].map(String::from));
+            for (file, mesh) in mould_parts(m) {
+                f2e_io::write_stl(&dir.join(file), mesh)?;
+                outputs.push(file.to_string());
+            }
         }
-        f2e_io::write_atomic(&dir.join("config.toml"), config.to_toml_string()?.as_bytes())?;
+        f2e_io::write_atomic(
+            &dir.join("config.toml"),
+            config.to_toml_string()?.as_bytes(),
+        )?;
         outputs.push("config.toml".into());
         Ok(())
     })?;
 
     let eval = match f2e_io::read_groundtruth(recording_dir)? {
-        Some(gt) => Some(timer.run("eval", 0, |_| evaluate_outputs(&gt, &traj.world_from_camera, &ear.mesh, Some(&plug.mesh), &config.earplug))),
+        Some(gt) => Some(timer.run("eval", 0, |_| {
+            evaluate_outputs(
+                &gt,
+                Some(&rec.frames[0].camera),
+                &traj.world_from_camera,
+                &ear.mesh,
+                Some(&plug.mesh),
+                &config.earplug,
+            )
+        })),
         None => None,
     };
 
@@ -122,7 +182,9 @@ pub fn reconstruct(
         surface_triangles: fused.triangles.len(),
         ear: serde_json::to_value(&ear.report).unwrap_or(serde_json::Value::Null),
         earplug: earplug_json(&plug),
-        mould: mould.as_ref().map(|m| serde_json::to_value(&m.report).unwrap_or(serde_json::Value::Null)),
+        mould: mould
+            .as_ref()
+            .map(|m| serde_json::json!({ "parts": mould_parts(m).len() })),
         eval,
         warnings,
         outputs: {
@@ -132,26 +194,63 @@ pub fn reconstruct(
         },
     };
     write_json(&dir.join("summary.json"), &summary)?;
-    let html = report_page(&summary, &traj.world_from_camera, &ear.mesh, &plug.mesh, recording_dir, &traj.residuals);
+    let residuals: Vec<(String, f64)> = traj
+        .report
+        .residuals
+        .iter()
+        .map(|(kind, _, rms)| (kind.clone(), *rms))
+        .collect();
+    let html = report_page(
+        &summary,
+        &traj.world_from_camera,
+        &ear.mesh,
+        &plug.mesh,
+        recording_dir,
+        &residuals,
+    );
     f2e_io::write_atomic(&dir.join("report.html"), html.as_bytes())?;
     staging.commit()?;
     Ok(summary)
 }
 
-fn fuse(rec: &f2e_io::Recording, poses: &[Se3], config: &Config, progress: &dyn Progress) -> Result<TriangleMesh, PipelineError> {
-    let mut volume = f2e_surface::TsdfVolume::new(&config.tsdf).map_err(|e| PipelineError::stage("tsdf", e))?;
+fn fuse(
+    rec: &f2e_io::Recording,
+    poses: &[Se3],
+    config: &Config,
+    progress: &dyn Progress,
+) -> Result<TriangleMesh, PipelineError> {
+    let mut volume =
+        f2e_surface::TsdfVolume::new(&config.tsdf).map_err(|e| PipelineError::stage("tsdf", e))?;
     for (frame, pose) in rec.frames.iter().zip(poses) {
-        let rgb = frame.image.as_ref().map(|im| (im.rgb.as_slice(), im.width, im.height));
+        let rgb = frame
+            .image
+            .as_ref()
+            .map(|im| (im.rgb.as_slice(), im.width, im.height));
         volume
-            .integrate(&frame.depth.depth_m, frame.depth.width, frame.depth.height, &frame.camera, pose, rgb)
+            .integrate(
+                &frame.depth.depth_m,
+                frame.depth.width,
+                frame.depth.height,
+                &frame.camera,
+                pose,
+                rgb,
+            )
             .map_err(|e| PipelineError::stage("tsdf", format!("frame {}: {e}", frame.index)))?;
         progress.advance(1);
     }
     let mesh = volume.extract_mesh();
     if mesh.triangles.is_empty() {
-        return Err(PipelineError::stage("tsdf", "the fused volume holds no surface (no valid depth near the poses?)"));
+        return Err(PipelineError::stage(
+            "tsdf",
+            "the fused volume holds no surface (no valid depth near the poses?)",
+        ));
     }
     Ok(mesh)
+}
+
+/// The printable parts of a mould, by output file name.
+fn mould_parts(m: &f2e_earplug::MouldResult) -> Vec<(&'static str, &TriangleMesh)> {
+    vec![("mould_a.stl", &m.half_a)]
 }
 
 fn earplug_json(plug: &f2e_earplug::EarplugResult) -> serde_json::Value {
@@ -177,18 +276,34 @@ fn report_page(
     ear: &TriangleMesh,
     plug: &TriangleMesh,
     recording_dir: &Path,
-    residuals: &[(String, Vec<f64>)],
+    residuals: &[(String, f64)],
 ) -> String {
-    let name = recording_dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = recording_dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let mut facts = vec![
         ("recording".to_string(), summary.recording.clone()),
         ("frames".to_string(), summary.frames.to_string()),
-        ("total time".to_string(), format!("{:.2} s", summary.total_seconds)),
-        ("fused surface".to_string(), format!("{} triangles", summary.surface_triangles)),
+        (
+            "total time".to_string(),
+            format!("{:.2} s", summary.total_seconds),
+        ),
+        (
+            "fused surface".to_string(),
+            format!("{} triangles", summary.surface_triangles),
+        ),
     ];
-    for (k, v) in [("earplug volume", "volume_mm3"), ("earplug canal length", "canal_length_mm"), ("earplug min wall", "min_wall_thickness_mm")] {
+    for (k, v) in [
+        ("earplug volume", "volume_mm3"),
+        ("earplug canal length", "canal_length_mm"),
+        ("earplug min wall", "min_wall_thickness_mm"),
+    ] {
         if let Some(x) = summary.earplug.get(v).and_then(|x| x.as_f64()) {
-            facts.push((k.to_string(), format!("{x:.2} {}", if v == "volume_mm3" { "mm³" } else { "mm" })));
+            facts.push((
+                k.to_string(),
+                format!("{x:.2} {}", if v == "volume_mm3" { "mm³" } else { "mm" }),
+            ));
         }
     }
     let mut metrics = Vec::new();
@@ -202,12 +317,26 @@ fn report_page(
         facts,
         metrics,
         stage_seconds: summary.stage_seconds.clone(),
-        trajectory: trajectory.iter().map(|(_, p)| p.translation).collect::<Vec<Vec3>>(),
+        trajectory: trajectory
+            .iter()
+            .map(|(_, p)| p.translation)
+            .collect::<Vec<Vec3>>(),
         trajectory_truth: truth_positions,
         residuals: residuals.to_vec(),
+        residual_samples: Vec::new(),
         meshes: vec![
-            ViewerMesh { name: "ear model", color: [0.85, 0.66, 0.56], alpha: 1.0, mesh: ear },
-            ViewerMesh { name: "earplug", color: [0.2, 0.7, 0.35], alpha: 0.85, mesh: plug },
+            ViewerMesh {
+                name: "ear model",
+                color: [0.85, 0.66, 0.56],
+                alpha: 1.0,
+                mesh: ear,
+            },
+            ViewerMesh {
+                name: "earplug",
+                color: [0.2, 0.7, 0.35],
+                alpha: 0.85,
+                mesh: plug,
+            },
         ],
         warnings: summary.warnings.clone(),
         summary_json: serde_json::to_string_pretty(summary).unwrap_or_default(),

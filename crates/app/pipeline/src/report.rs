@@ -34,8 +34,10 @@ pub struct ReportData<'a> {
     pub trajectory: Vec<Vec3>,
     /// True camera positions aligned to the estimate, if known.
     pub trajectory_truth: Option<Vec<Vec3>>,
-    /// Whitened residual norms per factor type after optimisation.
-    pub residuals: Vec<(String, Vec<f64>)>,
+    /// Per factor type after optimisation: (type, RMS whitened residual).
+    pub residuals: Vec<(String, f64)>,
+    /// Per-edge whitened residual norms, if the solver reports them (histograms).
+    pub residual_samples: Vec<(String, Vec<f64>)>,
     /// Meshes for the 3D viewer.
     pub meshes: Vec<ViewerMesh<'a>>,
     /// Warnings collected on the way.
@@ -69,11 +71,18 @@ pub fn render_html(data: &ReportData<'_>) -> String {
         h += "<p>Drag to orbit, scroll to zoom, double-click to reset.</p>";
     }
     h += "<h2>Trajectory</h2><div class=\"row\">";
-    for (a, b, name) in [(0usize, 2usize, "top view (x, z)"), (0, 1, "front view (x, y)")] {
+    for (a, b, name) in [
+        (0usize, 2usize, "top view (x, z)"),
+        (0, 1, "front view (x, y)"),
+    ] {
         let mut series = vec![Series {
             label: "estimate".into(),
             color: "#1f77b4".into(),
-            points: data.trajectory.iter().map(|p| (p[a] * 1e3, p[b] * 1e3)).collect(),
+            points: data
+                .trajectory
+                .iter()
+                .map(|p| (p[a] * 1e3, p[b] * 1e3))
+                .collect(),
         }];
         if let Some(t) = &data.trajectory_truth {
             series.push(Series {
@@ -82,14 +91,36 @@ pub fn render_html(data: &ReportData<'_>) -> String {
                 points: t.iter().map(|p| (p[a] * 1e3, p[b] * 1e3)).collect(),
             });
         }
-        h += &line_plot(&series, &format!("camera positions, {name}"), "mm", "mm", 520, 360, true);
+        h += &line_plot(
+            &series,
+            &format!("camera positions, {name}"),
+            "mm",
+            "mm",
+            520,
+            360,
+            true,
+        );
     }
-    h += "</div><h2>Residuals after optimisation</h2><div class=\"row\">";
-    for (kind, values) in &data.residuals {
+    h += "</div><h2>Residuals after optimisation</h2>";
+    if !data.residuals.is_empty() {
+        h += &bar_chart(
+            &data.residuals,
+            "RMS whitened residual per factor type",
+            700,
+            40 + 26 * data.residuals.len() as u32,
+        );
+    }
+    h += "<div class=\"row\">";
+    for (kind, values) in &data.residual_samples {
         h += &histogram(values, &format!("{kind} (whitened)"), 340, 240);
     }
     h += "</div><h2>Time per stage</h2>";
-    h += &bar_chart(&data.stage_seconds, "wall time (s)", 700, 40 + 26 * data.stage_seconds.len() as u32);
+    h += &bar_chart(
+        &data.stage_seconds,
+        "wall time (s)",
+        700,
+        40 + 26 * data.stage_seconds.len() as u32,
+    );
     if !data.warnings.is_empty() {
         h += "<h2>Warnings</h2><ul>";
         for w in &data.warnings {
@@ -142,12 +173,17 @@ fn meshes_json(meshes: &[ViewerMesh<'_>]) -> String {
         })
         .collect();
     // `</` cannot appear in base64 or our names after escaping, so the JSON is safe inside <script>.
-    serde_json::Value::Array(items).to_string().replace("</", "<\\/")
+    serde_json::Value::Array(items)
+        .to_string()
+        .replace("</", "<\\/")
 }
 
 /// HTML-escapes text.
 pub fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// Standard base64 with padding.
@@ -155,12 +191,24 @@ pub fn base64(bytes: &[u8]) -> String {
     const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for chunk in bytes.chunks(3) {
-        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
         let n = ((b[0] as u32) << 16) | ((b[1] as u32) << 8) | b[2] as u32;
         out.push(A[(n >> 18) as usize & 63] as char);
         out.push(A[(n >> 12) as usize & 63] as char);
-        out.push(if chunk.len() > 1 { A[(n >> 6) as usize & 63] as char } else { '=' });
-        out.push(if chunk.len() > 2 { A[n as usize & 63] as char } else { '=' });
+        out.push(if chunk.len() > 1 {
+            A[(n >> 6) as usize & 63] as char
+        } else {
+            '='
+        });
+        out.push(if chunk.len() > 2 {
+            A[n as usize & 63] as char
+        } else {
+            '='
+        });
     }
     out
 }
@@ -171,7 +219,15 @@ mod tests {
 
     #[test]
     fn base64_matches_rfc4648_vectors() {
-        for (input, expected) in [("", ""), ("f", "Zg=="), ("fo", "Zm8="), ("foo", "Zm9v"), ("foob", "Zm9vYg=="), ("fooba", "Zm9vYmE="), ("foobar", "Zm9vYmFy")] {
+        for (input, expected) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
             assert_eq!(base64(input.as_bytes()), expected);
         }
     }
@@ -183,14 +239,22 @@ mod tests {
             title: "scan <1>".into(),
             facts: vec![("frames".into(), "100".into())],
             trajectory: vec![Vec3::zeros(), Vec3::new(0.01, 0.0, 0.02)],
-            residuals: vec![("imu".into(), vec![0.1, 0.5, 1.0])],
+            residuals: vec![("imu".into(), 0.4)],
+            residual_samples: vec![("imu".into(), vec![0.1, 0.5, 1.0])],
             stage_seconds: vec![("read".into(), 0.5)],
-            meshes: vec![ViewerMesh { name: "ear", color: [0.8, 0.6, 0.5], alpha: 1.0, mesh: &mesh }],
+            meshes: vec![ViewerMesh {
+                name: "ear",
+                color: [0.8, 0.6, 0.5],
+                alpha: 1.0,
+                mesh: &mesh,
+            }],
             ..Default::default()
         };
         let html = render_html(&data);
         assert!(html.contains("scan &lt;1&gt;"));
-        assert!(!html.contains("http://") && !html.contains("https://") && !html.contains("src=\""));
+        assert!(
+            !html.contains("http://") && !html.contains("https://") && !html.contains("src=\"")
+        );
         assert!(html.contains("f2e-meshes") && html.contains("<svg"));
     }
 }

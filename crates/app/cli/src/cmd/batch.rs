@@ -41,22 +41,37 @@ fn metric(s: &serde_json::Value, path: &[&str]) -> String {
 }
 
 fn one(rec: &Path, out: &Path, config: &f2e_pipeline::Config, force: bool) -> Row {
-    let name = rec.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = rec
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let dest = out.join(&name);
     let summary_path = dest.join("summary.json");
     if !force
         && let Ok(text) = std::fs::read_to_string(&summary_path)
         && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
     {
-        return Row { name, status: "ok (cached)".into(), summary: Some(v) };
+        return Row {
+            name,
+            status: "ok (cached)".into(),
+            summary: Some(v),
+        };
     }
     let progress = crate::progress::TerminalProgress::lines(&format!("[{name}] "));
     match f2e_pipeline::reconstruct(rec, &dest, config, &progress) {
-        Ok(s) => Row { name, status: "ok".into(), summary: serde_json::to_value(&s).ok() },
+        Ok(s) => Row {
+            name,
+            status: "ok".into(),
+            summary: serde_json::to_value(&s).ok(),
+        },
         Err(e) => {
             let msg = format!("{e:#}").replace(['\n', ','], " ");
             eprintln!("[{name}] failed: {msg}");
-            Row { name, status: format!("failed: {msg}"), summary: None }
+            Row {
+                name,
+                status: format!("failed: {msg}"),
+                summary: None,
+            }
         }
     }
 }
@@ -65,26 +80,61 @@ fn one(rec: &Path, out: &Path, config: &f2e_pipeline::Config, force: bool) -> Ro
 pub fn run(args: BatchArgs) -> anyhow::Result<()> {
     let config = super::reconstruct::load_config(args.config.as_deref())?;
     let recordings = f2e_io::list_recordings(&args.dataset)?;
-    anyhow::ensure!(!recordings.is_empty(), "{} holds no recordings", args.dataset.display());
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.jobs.max(1)).build()?;
+    anyhow::ensure!(
+        !recordings.is_empty(),
+        "{} holds no recordings",
+        args.dataset.display()
+    );
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.max(1))
+        .build()?;
     let rows: Vec<Row> = pool.install(|| {
         use rayon::prelude::*;
-        recordings.par_iter().map(|r| one(r, &args.out, &config, args.force)).collect()
+        recordings
+            .par_iter()
+            .map(|r| one(r, &args.out, &config, args.force))
+            .collect()
     });
-    let header = ["recording", "status", "frames", "seconds", "ate_mm", "chamfer_mm", "completeness_0.5mm", "earplug_mm3"];
+    let header = [
+        "recording",
+        "status",
+        "frames",
+        "seconds",
+        "ate_mm",
+        "chamfer_mm",
+        "completeness_0.5mm",
+        "earplug_mm3",
+    ];
     let mut csv = header.join(",") + "\n";
-    let mut md = format!("| {} |\n|{}\n", header.join(" | "), " --- |".repeat(header.len()));
+    let mut md = format!(
+        "| {} |\n|{}\n",
+        header.join(" | "),
+        " --- |".repeat(header.len())
+    );
     let mut ok = 0;
     for r in &rows {
         let s = r.summary.clone().unwrap_or(serde_json::Value::Null);
-        let ate = metric(&s, &["eval", "trajectory", "ate_m", "rmse"]).parse::<f64>().map(|x| format!("{:.4}", x * 1e3)).unwrap_or_default();
-        let chamfer = metric(&s, &["eval", "surface", "chamfer_m"]).parse::<f64>().map(|x| format!("{:.4}", x * 1e3)).unwrap_or_default();
-        let completeness = s.pointer("/eval/surface/completeness_fraction/1").and_then(|v| v.as_f64()).map(|x| format!("{x:.3}")).unwrap_or_default();
+        let ate = metric(&s, &["eval", "trajectory", "ate_m", "rmse"])
+            .parse::<f64>()
+            .map(|x| format!("{:.4}", x * 1e3))
+            .unwrap_or_default();
+        let chamfer = metric(&s, &["eval", "surface", "chamfer_m"])
+            .parse::<f64>()
+            .map(|x| format!("{:.4}", x * 1e3))
+            .unwrap_or_default();
+        let completeness = s
+            .pointer("/eval/surface/completeness_fraction/1")
+            .and_then(|v| v.as_f64())
+            .map(|x| format!("{x:.3}"))
+            .unwrap_or_default();
         let cells = [
             r.name.clone(),
             r.status.clone(),
-            metric(&s, &["frames"]).trim_end_matches(".0000").to_string(),
+            metric(&s, &["frames"])
+                .trim_end_matches(".0000")
+                .to_string(),
             metric(&s, &["total_seconds"]),
             ate,
             chamfer,
@@ -98,7 +148,15 @@ pub fn run(args: BatchArgs) -> anyhow::Result<()> {
     f2e_io::write_atomic(&args.out.join("summary.csv"), csv.as_bytes())?;
     f2e_io::write_atomic(&args.out.join("summary.md"), md.as_bytes())?;
     print!("{md}");
-    println!("{ok} of {} recordings reconstructed; tables in {}", rows.len(), args.out.display());
-    anyhow::ensure!(ok == rows.len(), "{} recordings failed (see the table)", rows.len() - ok);
+    println!(
+        "{ok} of {} recordings reconstructed; tables in {}",
+        rows.len(),
+        args.out.display()
+    );
+    anyhow::ensure!(
+        ok == rows.len(),
+        "{} recordings failed (see the table)",
+        rows.len() - ok
+    );
     Ok(())
 }

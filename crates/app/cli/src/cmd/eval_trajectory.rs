@@ -21,8 +21,10 @@ pub struct EvalTrajectoryArgs {
 
 /// Runs `fit2ear eval-trajectory`.
 pub fn run(args: EvalTrajectoryArgs) -> anyhow::Result<()> {
-    let est = f2e_io::read_tum(&args.estimate).with_context(|| format!("reading {}", args.estimate.display()))?;
-    let gt = f2e_io::read_tum(&args.reference).with_context(|| format!("reading {}", args.reference.display()))?;
+    let est = f2e_io::read_tum(&args.estimate)
+        .with_context(|| format!("reading {}", args.estimate.display()))?;
+    let gt = f2e_io::read_tum(&args.reference)
+        .with_context(|| format!("reading {}", args.reference.display()))?;
     let matched = f2e_eval::associate(&est, &gt, args.max_diff_s).len();
     anyhow::ensure!(
         matched >= 3,
@@ -36,8 +38,16 @@ pub fn run(args: EvalTrajectoryArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&metrics)?);
         return Ok(());
     }
-    println!("matched poses   {} of {} (reference {})", metrics.matched, est.len(), gt.len());
-    println!("{:<22} {:>10} {:>10} {:>10} {:>10}", "metric", "rmse", "mean", "median", "max");
+    println!(
+        "matched poses   {} of {} (reference {})",
+        metrics.matched,
+        est.len(),
+        gt.len()
+    );
+    println!(
+        "{:<22} {:>10} {:>10} {:>10} {:>10}",
+        "metric", "rmse", "mean", "median", "max"
+    );
     for (name, s, scale) in [
         ("ATE (mm)", &metrics.ate_m, 1e3),
         ("RPE translation (mm)", &metrics.rpe_translation_m, 1e3),

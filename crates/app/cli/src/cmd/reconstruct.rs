@@ -24,8 +24,10 @@ pub fn load_config(path: Option<&Path>) -> anyhow::Result<f2e_pipeline::Config> 
     match path {
         None => Ok(f2e_pipeline::Config::default()),
         Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            f2e_pipeline::Config::from_toml_str(&text).with_context(|| format!("in {}", p.display()))
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            f2e_pipeline::Config::from_toml_str(&text)
+                .with_context(|| format!("in {}", p.display()))
         }
     }
 }
@@ -43,7 +45,12 @@ pub fn run(args: ReconstructArgs) -> anyhow::Result<()> {
 
 /// The short table printed after a reconstruction.
 pub fn print_summary(s: &f2e_pipeline::ReconstructSummary, out: &Path) {
-    println!("reconstructed {} frames in {:.2} s -> {}", s.frames, s.total_seconds, out.display());
+    println!(
+        "reconstructed {} frames in {:.2} s -> {}",
+        s.frames,
+        s.total_seconds,
+        out.display()
+    );
     for (stage, secs) in &s.stage_seconds {
         println!("  {stage:<12} {secs:>7.2} s");
     }
