@@ -151,8 +151,9 @@ pub fn reference_grid(
         candidates.push(((w as f64, h as f64), "the image grid"));
     }
     candidates.push(((depth_size.0 as f64, depth_size.1 as f64), "the depth grid"));
-    for r in KNOWN_REFERENCES {
-        candidates.push((r, "an iOS reference grid"));
+    for (w, h) in KNOWN_REFERENCES {
+        candidates.push(((w, h), "an iOS reference grid"));
+        candidates.push(((h, w), "an iOS reference grid (portrait)"));
     }
     let score = |w: f64| (2.0 * raw.cx / w).ln().abs();
     let best = candidates

@@ -14,6 +14,7 @@
 //! | [`recording_writer`] | [`RecordingWriter`] (incremental, byte-exact) and [`write_recording`] |
 //! | [`recording_name`] | [`parse_recording_name`], [`list_recordings`] |
 //! | [`groundtruth`] | [`GroundTruth`], [`read_groundtruth`], [`write_groundtruth`] |
+//! | [`info`] | [`recording_info`]: the summary behind `fit2ear info` |
 //! | [`meta`] | `meta.json` and the overrides it gives the reader |
 //! | [`depth_file`] | `depth_{n}.data`: size inference, float32/float16, invalid pixels |
 //! | [`intrinsics_file`] | `intrinsic_{n}.data`: 36/48 bytes, column/row-major, reference grids |
@@ -35,6 +36,7 @@ pub mod depth_file;
 pub mod error;
 pub mod groundtruth;
 pub mod imu_file;
+pub mod info;
 pub mod intrinsics_file;
 pub mod joints_file;
 pub mod meta;
@@ -54,6 +56,7 @@ pub use atomic::write_atomic;
 pub use error::IoError;
 pub use groundtruth::{GroundTruth, read_groundtruth, write_groundtruth};
 pub use imu_file::{STANDARD_GRAVITY_MPS2, imu_row_to_sample, imu_sample_to_row};
+pub use info::{RecordingInfo, recording_info};
 pub use obj::read_obj;
 pub use ply::{read_ply_cloud, read_ply_mesh, write_ply_cloud, write_ply_mesh};
 pub use read_recording::{ReadOptions, ReadReport, read_recording, read_recording_with_report};

@@ -373,10 +373,20 @@ fn decode_frame(
     };
     let intr_bytes = read_bytes(&f.intrinsics)?;
     let raw = parse_intrinsics(&intr_bytes).map_err(|m| IoError::malformed(&f.intrinsics, m))?;
+    let mut depth = depth;
+    if hints.depth_size.is_none() && transposed(&raw, &depth) {
+        // Same pixel count, other orientation: the principal point says the
+        // depth map is in the sensor's landscape (or portrait) orientation.
+        std::mem::swap(&mut depth.width, &mut depth.height);
+        notes.push(format!(
+            "depth {}x{} is in the other orientation than the {}x{} image (from the principal point)",
+            depth.width, depth.height, image_size.0, image_size.1
+        ));
+    }
     if raw.layout != MatrixLayout::ColumnMajor36 {
         notes.push(format!("intrinsics stored as {:?}", raw.layout));
     }
-    let depth_size = (layout.width, layout.height);
+    let depth_size = (depth.width, depth.height);
     let (reference, how) = reference_grid(
         &raw,
         depth_size,
@@ -409,6 +419,12 @@ fn decode_frame(
         reference,
         notes,
     })
+}
+
+/// Whether the principal point says the grid is transposed with respect to
+/// `depth` (a centred principal point has `cx / cy` = `width / height`).
+fn transposed(raw: &crate::intrinsics_file::RawIntrinsics, depth: &DepthMap) -> bool {
+    depth.width != depth.height && (raw.cx > raw.cy) != (depth.width > depth.height)
 }
 
 fn read_image(path: &Path, decode: bool) -> Result<(Option<RgbImage>, (u32, u32)), IoError> {

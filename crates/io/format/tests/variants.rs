@@ -397,3 +397,30 @@ fn joints_separators_brackets_header_and_ms() {
     assert_eq!(report.joints_time_unit, Some(TimeUnit::Ms));
     assert_eq!(got.joints, Some(joints));
 }
+
+#[test]
+fn landscape_depth_under_a_portrait_jpeg_is_detected_from_the_principal_point() {
+    let fx = fixture(2, 10.0, 640, 480, false);
+    for n in 0..2 {
+        let portrait = image(480, 640, n);
+        let p = fx.dir.join(format!("image_{n}.jpeg"));
+        fs::write(
+            &p,
+            f2e_io::recording_writer::encode_jpeg(&p, &portrait, 90).expect("jpeg"),
+        )
+        .expect("write");
+    }
+    let (got, report) = read_recording_with_report(&fx.dir, &ReadOptions::default()).expect("read");
+    assert_eq!(report.image_size, Some((480, 640)));
+    for (g, w) in got.frames.iter().zip(&fx.want.frames) {
+        assert!(same_depth(&g.depth, &w.depth));
+        assert!(
+            (g.camera.cx - w.camera.cx).abs() < 1e-4 && (g.camera.fx - w.camera.fx).abs() < 1e-4
+        );
+    }
+    assert!(
+        report.notes.iter().any(|n| n.contains("other orientation")),
+        "{:?}",
+        report.notes
+    );
+}
