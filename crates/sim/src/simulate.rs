@@ -1,0 +1,536 @@
+//! The simulator's one-call entry points: build the subject's scene, plan
+//! the camera path, render each frame (ray cast, depth model, colour), sample
+//! the IMU and the arm's joint log, and either stream everything to a
+//! recording folder through `f2e_io` or return it in memory.
+
+use crate::color_render::render_rgb;
+use crate::config::SimConfig;
+use crate::depth_noise::sense_depth;
+use crate::error::SimError;
+use crate::imu_sim::{ImuSimulation, imu_from_camera, simulate_imu};
+use crate::raycast::cast_image;
+use crate::robot_plan::plan_robot_sweep;
+use crate::scene::{Landmarks, Scene};
+use crate::subject::{build_scene, derive_seed, ear_shape, subject_seed};
+use crate::trajectory::{CameraTrajectory, HandheldArc, RobotSweep};
+use f2e_geom::{PinholeCamera, Se3, TriangleMesh, Vec3};
+use f2e_io::{
+    Capture, DepthMap, Frame, JointSample, Recording, RecordingMeta, RecordingName, RecordingWriter,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Everything true about a simulated recording.
+#[derive(Clone, Debug)]
+pub struct GroundTruthData {
+    /// Camera poses at the frames: (frame time in seconds on the frame clock, world_from_camera).
+    pub world_from_camera: Vec<(f64, Se3)>,
+    /// The true surface, world frame, metres.
+    pub surface: TriangleMesh,
+    /// Ear landmarks, world frame.
+    pub landmarks: Landmarks,
+    /// Camera-to-IMU extrinsic.
+    pub imu_from_camera: Se3,
+    /// Robot base in the world (robot captures).
+    pub world_from_base: Option<Se3>,
+    /// Camera on the flange (robot captures).
+    pub flange_from_camera: Option<Se3>,
+    /// True (noise-free) joints at each frame time (robot captures).
+    pub joints_at_frames_rad: Option<Vec<[f64; 6]>>,
+    /// True IMU biases per IMU sample: (IMU timestamp ns, accel bias m/s², gyro bias rad/s).
+    pub imu_biases: Vec<(i64, Vec3, Vec3)>,
+    /// Frame-clock time of trajectory time 0, ns.
+    pub frame_clock_origin_ns: i64,
+    /// `truth.json`.
+    pub truth: serde_json::Value,
+}
+
+/// What [`simulate`] did.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SimSummary {
+    /// The recording folder.
+    pub out_dir: PathBuf,
+    /// Frames written.
+    pub frames: usize,
+    /// IMU samples written.
+    pub imu_samples: usize,
+    /// Joint samples written (0 for free hand).
+    pub joint_samples: usize,
+    /// Fraction of valid depth pixels over all frames.
+    pub valid_depth_fraction: f64,
+    /// Scene build time, s.
+    pub scene_s: f64,
+    /// Rendering time (ray casting, depth model, colour), s.
+    pub render_s: f64,
+    /// Total wall time, s.
+    pub total_s: f64,
+}
+
+fn validate(cfg: &SimConfig) -> Result<(), SimError> {
+    let bad = |m: &str| Err(SimError::InvalidConfig(m.to_string()));
+    if cfg.frames < 2 {
+        return bad("frames must be at least 2");
+    }
+    if cfg.subject.is_empty() || cfg.subject.contains('_') || cfg.subject.contains('/') {
+        return bad("subject must be non-empty without '_' or '/'");
+    }
+    let c = &cfg.camera;
+    if c.width < 8 || c.height < 8 || c.rgb_scale == 0 || c.rgb_scale > 8 {
+        return bad("camera.width/height must be >= 8 and camera.rgb_scale in 1..=8");
+    }
+    if !(c.frame_rate_hz > 0.0 && c.fx_at_640_px > 0.0) {
+        return bad("camera.frame_rate_hz and camera.fx_at_640_px must be positive");
+    }
+    if !(1..=100).contains(&cfg.jpeg_quality) {
+        return bad("jpeg_quality must be in 1..=100");
+    }
+    let t = &cfg.trajectory;
+    if !(t.arc_deg > 0.0 && t.arc_deg < 300.0 && t.distance_m > 0.05 && t.imu_margin_s >= 0.0) {
+        return bad("trajectory.arc_deg must be in (0, 300), distance_m > 0.05, imu_margin_s >= 0");
+    }
+    if !(cfg.imu.rate_hz > 0.0 && cfg.robot.joint_rate_hz > 0.0) {
+        return bad("imu.rate_hz and robot.joint_rate_hz must be positive");
+    }
+    if !(cfg.shape.ear_edge_m >= 5e-5 && cfg.shape.head_edge_m >= cfg.shape.ear_edge_m) {
+        return bad("shape.ear_edge_m must be >= 0.05 mm and head_edge_m >= ear_edge_m");
+    }
+    if !(cfg.noise.min_range_m >= 0.0 && cfg.noise.max_range_m > cfg.noise.min_range_m) {
+        return bad("noise.min_range_m must be >= 0 and below noise.max_range_m");
+    }
+    Ok(())
+}
+
+/// The depth camera of the configuration.
+pub fn depth_camera(cfg: &SimConfig) -> Result<PinholeCamera, SimError> {
+    let c = &cfg.camera;
+    let s = c.width as f64 / 640.0;
+    PinholeCamera::new(
+        c.fx_at_640_px * s,
+        c.fx_at_640_px * s,
+        c.width as f64 / 2.0 + c.principal_offset_at_640_px[0] * s,
+        c.height as f64 / 2.0 + c.principal_offset_at_640_px[1] * s,
+        c.width,
+        c.height,
+    )
+    .map_err(|e| SimError::InvalidConfig(format!("camera: {e}")))
+}
+
+enum Path3 {
+    Robot(RobotSweep),
+    Hand(HandheldArc),
+}
+
+impl Path3 {
+    fn traj(&self) -> &dyn CameraTrajectory {
+        match self {
+            Path3::Robot(r) => r,
+            Path3::Hand(h) => h,
+        }
+    }
+}
+
+struct Plan {
+    path: Path3,
+    duration_s: f64,
+    origin_ns: i64,
+    imu_from_camera: Se3,
+}
+
+fn plan(cfg: &SimConfig, scene: &Scene) -> Result<Plan, SimError> {
+    let duration_s = (cfg.frames - 1) as f64 / cfg.camera.frame_rate_hz;
+    let path = match cfg.capture {
+        Capture::Robot => Path3::Robot(plan_robot_sweep(
+            &scene.landmarks,
+            &cfg.robot,
+            &cfg.trajectory,
+            duration_s,
+        )?),
+        Capture::Hand => {
+            let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, "hand", 0));
+            Path3::Hand(HandheldArc::new(
+                scene.landmarks,
+                &cfg.trajectory,
+                duration_s,
+                &mut rng,
+            ))
+        }
+    };
+    Ok(Plan {
+        path,
+        duration_s,
+        origin_ns: 1_000_000_000_000 + (cfg.seed % 1000) as i64 * 1_000_000_000,
+        imu_from_camera: imu_from_camera(&cfg.imu),
+    })
+}
+
+fn frame_time_ns(plan: &Plan, cfg: &SimConfig, k: u32) -> i64 {
+    plan.origin_ns + (k as f64 / cfg.camera.frame_rate_hz * 1e9).round() as i64
+}
+
+fn render_frame(
+    cfg: &SimConfig,
+    scene: &Scene,
+    plan: &Plan,
+    k: u32,
+    camera: &PinholeCamera,
+) -> (Frame, Se3) {
+    let t = k as f64 / cfg.camera.frame_rate_hz;
+    let pose = plan.path.traj().world_from_camera(t);
+    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, "frame", k as u64));
+    let rays = cast_image(scene, camera, &pose, cfg.noise.max_range_m * 1.2);
+    let depth = sense_depth(
+        &rays,
+        scene,
+        &pose,
+        &cfg.noise,
+        t / plan.duration_s.max(1e-9),
+        &mut rng,
+    );
+    let image = if cfg.camera.rgb_scale == 1 {
+        render_rgb(scene, &rays, &pose, cfg.noise.rgb_noise_levels, &mut rng)
+    } else {
+        let big = camera.scaled_to(
+            camera.width * cfg.camera.rgb_scale,
+            camera.height * cfg.camera.rgb_scale,
+        );
+        let rays_big = cast_image(scene, &big, &pose, cfg.noise.max_range_m * 1.2);
+        render_rgb(
+            scene,
+            &rays_big,
+            &pose,
+            cfg.noise.rgb_noise_levels,
+            &mut rng,
+        )
+    };
+    let frame = Frame {
+        index: k,
+        timestamp_ns: frame_time_ns(plan, cfg, k),
+        camera: *camera,
+        depth: DepthMap {
+            width: camera.width,
+            height: camera.height,
+            depth_m: depth,
+        },
+        image: Some(image),
+    };
+    (frame, pose)
+}
+
+fn joint_log(cfg: &SimConfig, plan: &Plan) -> Option<(Vec<JointSample>, Vec<[f64; 6]>)> {
+    let Path3::Robot(sweep) = &plan.path else {
+        return None;
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, "joints", 0));
+    let dt = 1.0 / cfg.robot.joint_rate_hz;
+    let phase: f64 = rng.random_range(0.0..dt);
+    let (t0, t1) = (-0.2 + phase, plan.duration_s + 0.2);
+    let n = ((t1 - t0) / dt).floor() as usize + 1;
+    let samples = (0..n)
+        .map(|i| {
+            let t = t0 + i as f64 * dt;
+            let mut q = sweep.joints_at(t);
+            for v in &mut q {
+                *v += cfg.robot.encoder_noise_rad * rng.sample::<f64, _>(StandardNormal);
+            }
+            JointSample {
+                timestamp_ns: plan.origin_ns + (t * 1e9).round() as i64 + cfg.robot.clock_offset_ns,
+                joints_rad: q,
+            }
+        })
+        .collect();
+    let at_frames = (0..cfg.frames)
+        .map(|k| sweep.joints_at(k as f64 / cfg.camera.frame_rate_hz))
+        .collect();
+    Some((samples, at_frames))
+}
+
+fn imu(cfg: &SimConfig, plan: &Plan) -> ImuSimulation {
+    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, "imu", 0));
+    let m = cfg.trajectory.imu_margin_s;
+    simulate_imu(
+        plan.path.traj(),
+        &plan.imu_from_camera,
+        &cfg.imu,
+        -m,
+        plan.duration_s + m,
+        plan.origin_ns,
+        &mut rng,
+    )
+}
+
+fn mat_rows(t: &Se3) -> [[f64; 4]; 4] {
+    let m = t.matrix();
+    [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| m[(r, c)]))
+}
+
+fn truth_json(
+    cfg: &SimConfig,
+    scene: &Scene,
+    plan: &Plan,
+    imu: &ImuSimulation,
+) -> serde_json::Value {
+    let (base, flange) = match &plan.path {
+        Path3::Robot(s) => (
+            Some(mat_rows(&s.world_from_base)),
+            Some(mat_rows(&s.flange_from_camera)),
+        ),
+        Path3::Hand(_) => (None, None),
+    };
+    let lm = &scene.landmarks;
+    let v3 = |v: &Vec3| [v.x, v.y, v.z];
+    let first_ba = imu.accel_bias_mps2.first().copied().unwrap_or_default();
+    let first_bg = imu.gyro_bias_radps.first().copied().unwrap_or_default();
+    let last_ba = imu.accel_bias_mps2.last().copied().unwrap_or_default();
+    let last_bg = imu.gyro_bias_radps.last().copied().unwrap_or_default();
+    serde_json::json!({
+        "format": "fit2ear-groundtruth/1",
+        "simulator": "f2e_sim",
+        "seed": cfg.seed,
+        "subject": cfg.subject,
+        "subject_seed": subject_seed(cfg),
+        "capture": match cfg.capture { Capture::Robot => "robot", Capture::Hand => "hand" },
+        "side": match cfg.side { f2e_io::Side::Left => "L", f2e_io::Side::Right => "R" },
+        "feature_card": cfg.feature_card,
+        "world_frame": "head frame: origin at the head ellipsoid centre, x forward (nose), y left, z up; gravity -z",
+        "gravity_mps2": cfg.imu.gravity_mps2,
+        "imu_from_camera": mat_rows(&plan.imu_from_camera),
+        "flange_from_camera": flange,
+        "flange_frame": "tool_link of the Ned URDF (the TCP with no tool offset)",
+        "world_from_base": base,
+        "robot": "niryo-ned",
+        "joints_clock_offset_ns": cfg.robot.clock_offset_ns,
+        "imu_time_offset_ns": cfg.imu.time_offset_ns,
+        "frame_clock_origin_ns": plan.origin_ns,
+        "accel_bias_mps2": v3(&first_ba),
+        "gyro_bias_radps": v3(&first_bg),
+        "accel_bias_final_mps2": v3(&last_ba),
+        "gyro_bias_final_radps": v3(&last_bg),
+        "magnetometer_hard_iron_ut": v3(&imu.hard_iron_ut),
+        "attitude_convention": "attitude_xyzw = rotation world_from_imu (reference frame z up) with attitude_noise_rad error",
+        "ear_center_in_world": v3(&lm.ear_center),
+        "ear_outward_in_world": v3(&lm.ear_outward),
+        "ear_up_in_world": v3(&lm.ear_up),
+        "canal_entrance_in_world": v3(&lm.canal_entrance),
+        "canal_axis_in_world": v3(&lm.canal_axis),
+        "noise": cfg.noise,
+        "imu": cfg.imu,
+        "camera": cfg.camera,
+        "trajectory": cfg.trajectory,
+        "robot_config": cfg.robot,
+        "shape": ear_shape(cfg),
+        "shape_config": cfg.shape,
+        "frames": cfg.frames,
+        "invalid_as_zero": cfg.invalid_as_zero,
+    })
+}
+
+fn meta_json(cfg: &SimConfig, plan: &Plan) -> serde_json::Value {
+    let flange = match &plan.path {
+        Path3::Robot(s) => Some(mat_rows(&s.flange_from_camera)),
+        Path3::Hand(_) => None,
+    };
+    let rgb_w = cfg.camera.width * cfg.camera.rgb_scale;
+    let rgb_h = cfg.camera.height * cfg.camera.rgb_scale;
+    let mut meta = serde_json::json!({
+        "format": "fit2ear-recording/1",
+        "device": "iPhone 11 Pro (simulated by f2e_sim)",
+        "depth": {"width": cfg.camera.width, "height": cfg.camera.height, "encoding": "float32", "unit": "m",
+                  "invalid": if cfg.invalid_as_zero { "0" } else { "NaN" }},
+        "intrinsics": {"reference_width": rgb_w, "reference_height": rgb_h},
+        "time_unit": "ns",
+        "imu": {"acceleration_unit": "g", "encoding": "binary", "rate_hz": cfg.imu.rate_hz},
+        "extrinsics": {"imu_from_camera": mat_rows(&plan.imu_from_camera), "flange_from_camera": flange},
+        "simulated": true,
+    });
+    if cfg.capture == Capture::Robot {
+        meta["robot"] = serde_json::json!("niryo-ned");
+    }
+    meta
+}
+
+/// The scene and all the true values of a run, before any frame is rendered.
+struct Prepared {
+    scene: Scene,
+    plan: Plan,
+    camera: PinholeCamera,
+    scene_s: f64,
+}
+
+fn prepare(cfg: &SimConfig, scene: Option<Scene>) -> Result<Prepared, SimError> {
+    validate(cfg)?;
+    let t0 = Instant::now();
+    let scene = match scene {
+        Some(s) => s,
+        None => build_scene(cfg),
+    };
+    let scene_s = t0.elapsed().as_secs_f64();
+    let plan = plan(cfg, &scene)?;
+    Ok(Prepared {
+        camera: depth_camera(cfg)?,
+        scene,
+        plan,
+        scene_s,
+    })
+}
+
+fn ground_truth(
+    cfg: &SimConfig,
+    p: &Prepared,
+    poses: Vec<(f64, Se3)>,
+    imu: &ImuSimulation,
+    joints_true: Option<Vec<[f64; 6]>>,
+) -> GroundTruthData {
+    let (base, flange) = match &p.plan.path {
+        Path3::Robot(s) => (Some(s.world_from_base), Some(s.flange_from_camera)),
+        Path3::Hand(_) => (None, None),
+    };
+    GroundTruthData {
+        world_from_camera: poses,
+        surface: p.scene.mesh.clone(),
+        landmarks: p.scene.landmarks,
+        imu_from_camera: p.plan.imu_from_camera,
+        world_from_base: base,
+        flange_from_camera: flange,
+        joints_at_frames_rad: joints_true,
+        imu_biases: imu
+            .samples
+            .iter()
+            .zip(imu.accel_bias_mps2.iter().zip(&imu.gyro_bias_radps))
+            .map(|(s, (a, g))| (s.timestamp_ns, *a, *g))
+            .collect(),
+        frame_clock_origin_ns: p.plan.origin_ns,
+        truth: truth_json(cfg, &p.scene, &p.plan, imu),
+    }
+}
+
+fn zero_invalid(frame: &Frame) -> Frame {
+    let mut f = frame.clone();
+    for d in &mut f.depth.depth_m {
+        if !d.is_finite() {
+            *d = 0.0;
+        }
+    }
+    f
+}
+
+/// Simulates a recording in memory (keep it small: 10–20 frames at 320x240).
+/// Depth is `NaN` where invalid whatever `invalid_as_zero` says.
+pub fn simulate_in_memory(config: &SimConfig) -> Result<(Recording, GroundTruthData), SimError> {
+    simulate_in_memory_with_scene(config, None)
+}
+
+/// [`simulate_in_memory`] with a prebuilt scene (e.g. an external head mesh).
+pub fn simulate_in_memory_with_scene(
+    config: &SimConfig,
+    scene: Option<Scene>,
+) -> Result<(Recording, GroundTruthData), SimError> {
+    let p = prepare(config, scene)?;
+    let mut frames = Vec::with_capacity(config.frames as usize);
+    let mut poses = Vec::with_capacity(config.frames as usize);
+    for k in 0..config.frames {
+        let (frame, pose) = render_frame(config, &p.scene, &p.plan, k, &p.camera);
+        poses.push((frame.timestamp_ns as f64 * 1e-9, pose));
+        frames.push(frame);
+    }
+    let imu = imu(config, &p.plan);
+    let joints = joint_log(config, &p.plan);
+    let (joint_samples, joints_true) = match joints {
+        Some((s, t)) => (Some(s), Some(t)),
+        None => (None, None),
+    };
+    let meta = meta_json(config, &p.plan);
+    let recording = Recording {
+        name: Some(RecordingName {
+            label: config.subject.clone(),
+            side: config.side,
+            capture: config.capture,
+            feature_card: config.feature_card,
+        }),
+        frames,
+        imu: imu.samples.clone(),
+        joints: joint_samples,
+        meta: RecordingMeta {
+            device: meta["device"].as_str().map(str::to_string),
+            imu_from_camera: Some(mat_rows(&p.plan.imu_from_camera)),
+            flange_from_camera: match &p.plan.path {
+                Path3::Robot(s) => Some(mat_rows(&s.flange_from_camera)),
+                Path3::Hand(_) => None,
+            },
+            robot: (config.capture == Capture::Robot).then(|| "niryo-ned".to_string()),
+            incomplete: false,
+            raw: meta,
+        },
+        warnings: Vec::new(),
+    };
+    let gt = ground_truth(config, &p, poses, &imu, joints_true);
+    Ok((recording, gt))
+}
+
+/// Simulates a recording and writes it to `out_dir` (the recording folder
+/// itself, created; it must not exist or be empty) with `groundtruth/`.
+/// Frames are streamed: memory stays bounded whatever the frame count.
+pub fn simulate(config: &SimConfig, out_dir: &Path) -> Result<SimSummary, SimError> {
+    simulate_with_scene(config, None, out_dir, &mut |_, _| {})
+}
+
+/// [`simulate`] with an optional prebuilt scene and a progress callback
+/// `(frames done, frames total)`.
+pub fn simulate_with_scene(
+    config: &SimConfig,
+    scene: Option<Scene>,
+    out_dir: &Path,
+    progress: &mut dyn FnMut(u32, u32),
+) -> Result<SimSummary, SimError> {
+    let start = Instant::now();
+    let p = prepare(config, scene)?;
+    let werr = |e: f2e_io::IoError| SimError::Write(e.to_string());
+    let mut writer = RecordingWriter::create(out_dir).map_err(werr)?;
+    let mut poses = Vec::with_capacity(config.frames as usize);
+    let (mut valid, mut total) = (0usize, 0usize);
+    let mut render_s = 0.0;
+    for k in 0..config.frames {
+        let t = Instant::now();
+        let (frame, pose) = render_frame(config, &p.scene, &p.plan, k, &p.camera);
+        render_s += t.elapsed().as_secs_f64();
+        valid += frame.depth.depth_m.iter().filter(|d| d.is_finite()).count();
+        total += frame.depth.depth_m.len();
+        poses.push((frame.timestamp_ns as f64 * 1e-9, pose));
+        let to_write = if config.invalid_as_zero {
+            zero_invalid(&frame)
+        } else {
+            frame
+        };
+        writer
+            .write_frame(&to_write, config.jpeg_quality)
+            .map_err(werr)?;
+        progress(k + 1, config.frames);
+    }
+    let imu = imu(config, &p.plan);
+    writer.append_imu(&imu.samples).map_err(werr)?;
+    let joints = joint_log(config, &p.plan);
+    let joint_samples = joints.as_ref().map_or(0, |(s, _)| s.len());
+    let joints_true = match joints {
+        Some((s, t)) => {
+            writer.append_joints(&s).map_err(werr)?;
+            Some(t)
+        }
+        None => None,
+    };
+    let gt = ground_truth(config, &p, poses, &imu, joints_true);
+    f2e_io::write_groundtruth(out_dir, &gt.world_from_camera, &gt.surface, &gt.truth)
+        .map_err(werr)?;
+    writer.finish(&meta_json(config, &p.plan)).map_err(werr)?;
+    Ok(SimSummary {
+        out_dir: out_dir.to_path_buf(),
+        frames: config.frames as usize,
+        imu_samples: imu.samples.len(),
+        joint_samples,
+        valid_depth_fraction: valid as f64 / total.max(1) as f64,
+        scene_s: p.scene_s,
+        render_s,
+        total_s: start.elapsed().as_secs_f64(),
+    })
+}
