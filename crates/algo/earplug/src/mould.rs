@@ -1,8 +1,34 @@
-//! The two-part casting mould (being written).
+//! The two-part casting mould around an earplug.
+//!
+//! 1. **Draw direction**: over a hemisphere of candidate directions, the plug
+//!    is cut into columns along the direction; a column crossing the plug in
+//!    more than one interval traps mould material (an undercut). The direction
+//!    with the least undercut area wins.
+//! 2. **Parting surface**: a height field over the columns, through the middle
+//!    of each column's plug interval (so single-interval columns release both
+//!    ways), extended outside the plug by diffusion to the block walls.
+//! 3. **Halves** in one signed-distance grid (frame with the draw direction as
+//!    z): `A = block ∩ below ∖ plug ∪ pins`, `B = block ∩ above ∖ plug ∖
+//!    sockets`, both minus the sprue (from the plug's faceplate, the largest
+//!    flat face) and the air vents (from the highest points of the cavity in
+//!    the pouring orientation, faceplate up).
+//! 4. **Checks**: each half passes the mesh checks; the block minus the two
+//!    bare halves (no keys, sprue, vents; the block extracted on the same
+//!    grid) equals the plug volume; the pin-to-socket gap is measured on the
+//!    meshes.
+//!
+//! Undercut depth is the lateral (perpendicular to the draw) distance from an
+//! undercut column to the nearest column that releases.
 
-use f2e_geom::TriangleMesh;
+use f2e_geom::mesh_checks::{MeshReport, check_mesh};
+use f2e_geom::{Se3, So3, TriangleMesh, Vec3};
+use rayon::prelude::*;
 
+use crate::anatomy::orthonormal_pair;
+use crate::bvh::TriangleBvh;
 use crate::error::EarplugError;
+use crate::primitives::{aabb, capped_cylinder};
+use crate::sdf_grid::SdfGrid;
 
 /// Mould settings. All lengths in metres.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -10,27 +36,660 @@ use crate::error::EarplugError;
 pub struct MouldConfig {
     /// Wall between the cavity and the outside of the block.
     pub wall_m: f64,
+    /// Pour sprue diameter.
+    pub sprue_diameter_m: f64,
+    /// Air vent diameter.
+    pub vent_diameter_m: f64,
+    /// Most air vents.
+    pub max_vents: usize,
+    /// Alignment pin diameter.
+    pub key_diameter_m: f64,
+    /// Alignment pin height above the parting surface.
+    pub key_height_m: f64,
+    /// Radial and end clearance between pin and socket (print tolerance).
+    pub key_clearance_m: f64,
+    /// Signed-distance grid spacing.
+    pub voxel_size_m: f64,
+    /// Candidate draw directions searched (over a hemisphere).
+    pub draw_candidates: usize,
+    /// Column spacing of the undercut analysis.
+    pub column_spacing_m: f64,
+    /// Gap between the two halves when laid flat for printing.
+    pub layout_gap_m: f64,
 }
 
 impl Default for MouldConfig {
     fn default() -> Self {
-        Self { wall_m: 2.5e-3 }
+        Self {
+            wall_m: 2.5e-3,
+            sprue_diameter_m: 4e-3,
+            vent_diameter_m: 1.5e-3,
+            max_vents: 3,
+            key_diameter_m: 3e-3,
+            key_height_m: 2.5e-3,
+            key_clearance_m: 0.2e-3,
+            voxel_size_m: 0.25e-3,
+            draw_candidates: 48,
+            column_spacing_m: 0.3e-3,
+            layout_gap_m: 5e-3,
+        }
     }
 }
 
-/// The mould halves.
-#[derive(Clone, Debug)]
-pub struct MouldResult {
-    /// Half A.
-    pub half_a: TriangleMesh,
+impl MouldConfig {
+    /// Checks every field is in its valid range.
+    pub fn validate(&self) -> Result<(), EarplugError> {
+        for (what, v) in [
+            ("wall_m", self.wall_m),
+            ("sprue_diameter_m", self.sprue_diameter_m),
+            ("vent_diameter_m", self.vent_diameter_m),
+            ("key_diameter_m", self.key_diameter_m),
+            ("key_height_m", self.key_height_m),
+            ("voxel_size_m", self.voxel_size_m),
+            ("column_spacing_m", self.column_spacing_m),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v < 0.05) {
+                return Err(EarplugError::InvalidConfig(format!(
+                    "{what} = {v} must be in (0, 50 mm)"
+                )));
+            }
+        }
+        if !(self.key_clearance_m.is_finite() && (0.0..2e-3).contains(&self.key_clearance_m)) {
+            return Err(EarplugError::InvalidConfig(format!(
+                "key_clearance_m = {} must be in [0, 2 mm)",
+                self.key_clearance_m
+            )));
+        }
+        if self.draw_candidates == 0 {
+            return Err(EarplugError::InvalidConfig(
+                "draw_candidates must be at least 1".into(),
+            ));
+        }
+        if !(self.layout_gap_m.is_finite() && self.layout_gap_m >= 0.0) {
+            return Err(EarplugError::InvalidConfig(
+                "layout_gap_m must be non-negative".into(),
+            ));
+        }
+        Ok(())
+    }
 }
 
-/// Builds the mould around `plug`.
-pub fn build_mould(
-    _plug: &TriangleMesh,
-    _config: &MouldConfig,
-) -> Result<MouldResult, EarplugError> {
-    Err(EarplugError::InvalidConfig(
-        "mould not implemented yet".into(),
-    ))
+/// The mould and what was measured on it.
+#[derive(Clone, Debug)]
+pub struct MouldResult {
+    /// Half A (below the parting surface, carries the pins), plug frame, metres.
+    pub half_a: TriangleMesh,
+    /// Half B (above, carries the sockets), plug frame, metres.
+    pub half_b: TriangleMesh,
+    /// Half A laid flat for printing (outer face down).
+    pub half_a_print: TriangleMesh,
+    /// Half B laid flat for printing (turned over, outer face down), beside A.
+    pub half_b_print: TriangleMesh,
+    /// Mesh checks of half A.
+    pub checks_a: MeshReport,
+    /// Mesh checks of half B.
+    pub checks_b: MeshReport,
+    /// Unit draw direction (B is pulled along it, A against it), plug frame.
+    pub draw_direction: Vec3,
+    /// Projected area of the columns that remain undercut, m².
+    pub undercut_area_m2: f64,
+    /// Deepest remaining undercut (lateral distance to a releasing column), m.
+    pub max_undercut_depth_m: f64,
+    /// Block volume minus both bare halves (the space they leave), m³.
+    pub cavity_volume_m3: f64,
+    /// Volume of the plug, m³.
+    pub plug_volume_m3: f64,
+    /// |cavity − plug| / plug.
+    pub cavity_volume_error: f64,
+    /// Pin centres on the parting surface, plug frame.
+    pub key_positions: Vec<Vec3>,
+    /// Median gap measured between pin sides (A) and socket walls (B), m.
+    pub key_clearance_measured_m: f64,
+    /// Where the sprue meets the plug, plug frame.
+    pub sprue_position: Vec3,
+    /// Where each air vent leaves the cavity, plug frame.
+    pub vent_positions: Vec<Vec3>,
+}
+
+/// The plug in the mould frame (draw direction = +z), with undercut data.
+struct Columns {
+    lo: [f64; 2],
+    spacing_m: f64,
+    dims: [usize; 2],
+    /// Parting height per column (NaN outside the plug before filling).
+    height: Vec<f64>,
+    undercut: Vec<bool>,
+}
+
+/// Builds the two-part mould around `plug` (closed, outward, metres).
+pub fn build_mould(plug: &TriangleMesh, config: &MouldConfig) -> Result<MouldResult, EarplugError> {
+    config.validate()?;
+    plug.validate()
+        .map_err(|e| EarplugError::InvalidMesh(e.to_string()))?;
+    let plug_checks = check_mesh(plug);
+    if !plug_checks.is_solid() {
+        return Err(EarplugError::InvalidMesh(format!(
+            "the plug is not a solid: {}",
+            plug_checks.failures()
+        )));
+    }
+    let draw = best_draw_direction(plug, config);
+    // Mould frame: z along the draw direction.
+    let (e1, e2) = orthonormal_pair(&draw);
+    let r = nalgebra::Matrix3::from_rows(&[e1.transpose(), e2.transpose(), draw.transpose()]);
+    let mould_from_plug = Se3 {
+        rotation: So3::from_matrix(&r).map_err(|e| EarplugError::InvalidConfig(e.to_string()))?,
+        translation: Vec3::zeros(),
+    };
+    let local = plug.transformed(&mould_from_plug);
+    let local_bvh = TriangleBvh::new(&local);
+    let (plo, phi) = local
+        .bounds()
+        .ok_or_else(|| EarplugError::InvalidMesh("empty plug".into()))?;
+    let mut cols = columns(&local_bvh, &plo, &phi, config.column_spacing_m);
+    let (undercut_area_m2, max_undercut_depth_m) = undercut_stats(&cols);
+    fill_parting(&mut cols);
+    // Block: the wall around the plug plus room for the keys in x and y.
+    let key_zone = config.key_diameter_m + 2.0 * config.key_clearance_m + 2e-3;
+    let lo = plo
+        - Vec3::new(
+            config.wall_m + key_zone,
+            config.wall_m + key_zone,
+            config.wall_m,
+        );
+    let hi = phi
+        + Vec3::new(
+            config.wall_m + key_zone,
+            config.wall_m + key_zone,
+            config.wall_m,
+        );
+    let keys = key_positions(&lo, &hi, key_zone, &cols);
+    let (sprue_in_plug, sprue_dir) = sprue_site(plug);
+    let sprue = mould_from_plug.transform_point(&sprue_in_plug);
+    let sprue_dir_local = mould_from_plug.transform_vector(&sprue_dir);
+    let vents_in_plug = vent_sites(plug, &sprue_dir, &sprue_in_plug, config.max_vents);
+    let vents: Vec<Vec3> = vents_in_plug
+        .iter()
+        .map(|p| mould_from_plug.transform_point(p))
+        .collect();
+    let reach = (hi - lo).norm();
+    let fields = Fields {
+        plug: &local_bvh,
+        cols: &cols,
+        lo,
+        hi,
+        keys: &keys,
+        config,
+        sprue: (
+            sprue - sprue_dir_local * 0.5e-3,
+            sprue + sprue_dir_local * reach,
+        ),
+        vents: vents
+            .iter()
+            .map(|v| (v - sprue_dir_local * 0.3e-3, v + sprue_dir_local * reach))
+            .collect(),
+    };
+    let sample = |half: Half, bare: bool| {
+        SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| {
+            fields.value(p, half, bare)
+        })
+    };
+    let mut grid_a = sample(Half::A, false)?;
+    let mut grid_b = sample(Half::B, false)?;
+    let half_a_local = grid_a.extract()?;
+    let half_b_local = grid_b.extract()?;
+    // The cavity is measured on the bare halves (the sprue and vents open it).
+    let bare_a = sample(Half::A, true)?.extract()?;
+    let bare_b = sample(Half::B, true)?.extract()?;
+    // The block extracted on the same grid has the same chamfered block edges.
+    let block_mc =
+        SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| aabb(p, &lo, &hi))?.extract()?;
+    let cavity_volume_m3 =
+        block_mc.signed_volume_m3() - bare_a.signed_volume_m3() - bare_b.signed_volume_m3();
+    let plug_volume_m3 = plug_checks.volume_m3;
+    let checks_a = check_mesh(&half_a_local);
+    let checks_b = check_mesh(&half_b_local);
+    for (what, c) in [("mould half A", &checks_a), ("mould half B", &checks_b)] {
+        if !c.is_solid() {
+            return Err(EarplugError::ChecksFailed {
+                what: what.into(),
+                failures: c.failures(),
+            });
+        }
+    }
+    let key_clearance_measured_m =
+        measure_key_clearance(&half_a_local, &half_b_local, &keys, config);
+    let plug_from_mould = mould_from_plug.inverse();
+    let (half_a_print, half_b_print) =
+        lay_flat(&half_a_local, &half_b_local, &lo, &hi, config.layout_gap_m);
+    Ok(MouldResult {
+        half_a: half_a_local.transformed(&plug_from_mould),
+        half_b: half_b_local.transformed(&plug_from_mould),
+        half_a_print,
+        half_b_print,
+        checks_a,
+        checks_b,
+        draw_direction: draw,
+        undercut_area_m2,
+        max_undercut_depth_m,
+        cavity_volume_m3,
+        plug_volume_m3,
+        cavity_volume_error: (cavity_volume_m3 - plug_volume_m3).abs() / plug_volume_m3,
+        key_positions: keys
+            .iter()
+            .map(|k| plug_from_mould.transform_point(k))
+            .collect(),
+        key_clearance_measured_m,
+        sprue_position: sprue_in_plug,
+        vent_positions: vents_in_plug,
+    })
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Half {
+    A,
+    B,
+}
+
+/// The pieces of the mould field, in the mould frame.
+struct Fields<'a> {
+    plug: &'a TriangleBvh,
+    cols: &'a Columns,
+    lo: Vec3,
+    hi: Vec3,
+    keys: &'a [Vec3],
+    config: &'a MouldConfig,
+    sprue: (Vec3, Vec3),
+    vents: Vec<(Vec3, Vec3)>,
+}
+
+impl Fields<'_> {
+    fn value(&self, p: &Vec3, half: Half, bare: bool) -> f64 {
+        let block = aabb(p, &self.lo, &self.hi);
+        let below = p.z - self.cols.parting_height(p.x, p.y);
+        let side = if half == Half::A { below } else { -below };
+        let mut v = block.max(side);
+        if v > 2e-3 {
+            return v;
+        }
+        let c = self.config;
+        if !bare {
+            for k in self.keys {
+                let r = 0.5 * c.key_diameter_m;
+                if half == Half::A {
+                    let pin = capped_cylinder(
+                        p,
+                        &(k - Vec3::z() * 1e-3),
+                        &(k + Vec3::z() * c.key_height_m),
+                        r,
+                    );
+                    v = v.min(pin);
+                } else {
+                    let top = k + Vec3::z() * (c.key_height_m + c.key_clearance_m);
+                    let socket =
+                        capped_cylinder(p, &(k - Vec3::z() * 1e-3), &top, r + c.key_clearance_m);
+                    v = v.max(-socket);
+                }
+            }
+            let sprue = capped_cylinder(p, &self.sprue.0, &self.sprue.1, 0.5 * c.sprue_diameter_m);
+            v = v.max(-sprue);
+            for (a, b) in &self.vents {
+                v = v.max(-capped_cylinder(p, a, b, 0.5 * c.vent_diameter_m));
+            }
+        }
+        let plug = self
+            .plug
+            .signed_distance(p, f64::INFINITY)
+            .unwrap_or(f64::INFINITY);
+        v.max(-plug)
+    }
+}
+
+impl Columns {
+    /// Bilinear parting height at `(x, y)`.
+    fn parting_height(&self, x: f64, y: f64) -> f64 {
+        let fx = ((x - self.lo[0]) / self.spacing_m).clamp(0.0, (self.dims[0] - 1) as f64);
+        let fy = ((y - self.lo[1]) / self.spacing_m).clamp(0.0, (self.dims[1] - 1) as f64);
+        let (i, j) = (
+            (fx.floor() as usize).min(self.dims[0] - 2),
+            (fy.floor() as usize).min(self.dims[1] - 2),
+        );
+        let (tx, ty) = (fx - i as f64, fy - j as f64);
+        let h = |a: usize, b: usize| self.height[a + self.dims[0] * b];
+        (h(i, j) * (1.0 - tx) + h(i + 1, j) * tx) * (1.0 - ty)
+            + (h(i, j + 1) * (1.0 - tx) + h(i + 1, j + 1) * tx) * ty
+    }
+}
+
+/// Plug intervals along +z of the column at `(x, y)`, from below.
+fn column_intervals(bvh: &TriangleBvh, x: f64, y: f64, z0: f64, z1: f64) -> Vec<(f64, f64)> {
+    let mut crossings = Vec::new();
+    let mut origin = Vec3::new(x, y, z0);
+    let mut t_total = 0.0;
+    while let Some((t, _)) = bvh.ray_hit(&origin, &Vec3::z(), 1e-9, z1 - z0 - t_total) {
+        t_total += t;
+        crossings.push(z0 + t_total);
+        origin = Vec3::new(x, y, z0 + t_total);
+        if crossings.len() > 64 {
+            break;
+        }
+    }
+    let mut intervals: Vec<(f64, f64)> = Vec::new();
+    for c in crossings.chunks_exact(2) {
+        match intervals.last_mut() {
+            // Gaps thinner than this are grazing artefacts, not trapped material.
+            Some(last) if c[0] - last.1 < MIN_GAP_M => last.1 = c[1],
+            _ => intervals.push((c[0], c[1])),
+        }
+    }
+    intervals
+}
+
+/// Plug-interval gaps along a column thinner than this are merged, m.
+const MIN_GAP_M: f64 = 0.1e-3;
+
+fn columns(bvh: &TriangleBvh, lo: &Vec3, hi: &Vec3, spacing_m: f64) -> Columns {
+    let pad = 2.0 * spacing_m;
+    let lo2 = [lo.x - pad, lo.y - pad];
+    let dims = [
+        ((hi.x - lo.x + 2.0 * pad) / spacing_m).ceil() as usize + 2,
+        ((hi.y - lo.y + 2.0 * pad) / spacing_m).ceil() as usize + 2,
+    ];
+    // Jitter the columns off the grid so rays do not run along mesh edges.
+    let jitter = 0.137 * spacing_m;
+    let data: Vec<(f64, bool)> = (0..dims[0] * dims[1])
+        .into_par_iter()
+        .map(|k| {
+            let (i, j) = (k % dims[0], k / dims[0]);
+            let (x, y) = (
+                lo2[0] + i as f64 * spacing_m + jitter,
+                lo2[1] + j as f64 * spacing_m + jitter,
+            );
+            let iv = column_intervals(bvh, x, y, lo.z - 1e-3, hi.z + 1e-3);
+            match iv.len() {
+                0 => (f64::NAN, false),
+                1 => (0.5 * (iv[0].0 + iv[0].1), false),
+                _ => {
+                    let longest = iv
+                        .iter()
+                        .max_by(|a, b| (a.1 - a.0).total_cmp(&(b.1 - b.0)))
+                        .copied()
+                        .unwrap_or(iv[0]);
+                    (0.5 * (longest.0 + longest.1), true)
+                }
+            }
+        })
+        .collect();
+    Columns {
+        lo: lo2,
+        spacing_m,
+        dims,
+        height: data.iter().map(|d| d.0).collect(),
+        undercut: data.iter().map(|d| d.1).collect(),
+    }
+}
+
+/// Undercut area and the deepest undercut (lateral distance to a releasing column).
+fn undercut_stats(cols: &Columns) -> (f64, f64) {
+    let cell = cols.spacing_m * cols.spacing_m;
+    let area = cols.undercut.iter().filter(|&&u| u).count() as f64 * cell;
+    let [nx, ny] = cols.dims;
+    let releasing: Vec<(usize, usize)> = (0..nx * ny)
+        .filter(|&k| !cols.undercut[k] && !cols.height[k].is_nan())
+        .map(|k| (k % nx, k / nx))
+        .collect();
+    let mut worst = 0.0f64;
+    for k in (0..nx * ny).filter(|&k| cols.undercut[k]) {
+        let (i, j) = (k % nx, k / nx);
+        let d2 = releasing
+            .iter()
+            .map(|&(a, b)| (a as f64 - i as f64).powi(2) + (b as f64 - j as f64).powi(2))
+            .fold(f64::INFINITY, f64::min);
+        // Distance to the releasing region's edge (half a column short of its centre).
+        worst = worst.max((d2.sqrt() - 0.5) * cols.spacing_m);
+    }
+    (area, worst)
+}
+
+/// Fills the parting height outside the plug by diffusion from the plug's columns.
+fn fill_parting(cols: &mut Columns) {
+    let [nx, ny] = cols.dims;
+    let fixed: Vec<bool> = cols.height.iter().map(|h| !h.is_nan()).collect();
+    let known: Vec<f64> = cols
+        .height
+        .iter()
+        .copied()
+        .filter(|h| !h.is_nan())
+        .collect();
+    let mean = if known.is_empty() {
+        0.0
+    } else {
+        known.iter().sum::<f64>() / known.len() as f64
+    };
+    for (h, f) in cols.height.iter_mut().zip(&fixed) {
+        if !f {
+            *h = mean;
+        }
+    }
+    for _ in 0..400 {
+        let prev = cols.height.clone();
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = i + nx * j;
+                if fixed[k] {
+                    continue;
+                }
+                let mut s = 0.0;
+                let mut n = 0.0;
+                for (di, dj) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                    let (a, b) = (i as i64 + di, j as i64 + dj);
+                    if a >= 0 && b >= 0 && (a as usize) < nx && (b as usize) < ny {
+                        s += prev[a as usize + nx * b as usize];
+                        n += 1.0;
+                    }
+                }
+                cols.height[k] = s / n;
+            }
+        }
+    }
+}
+
+/// Four pins near the block corners, on the parting surface.
+fn key_positions(lo: &Vec3, hi: &Vec3, key_zone: f64, cols: &Columns) -> Vec<Vec3> {
+    let inset = 0.5 * key_zone + 0.5e-3;
+    [
+        (lo.x + inset, lo.y + inset),
+        (hi.x - inset, lo.y + inset),
+        (lo.x + inset, hi.y - inset),
+        (hi.x - inset, hi.y - inset),
+    ]
+    .iter()
+    .map(|&(x, y)| Vec3::new(x, y, cols.parting_height(x, y)))
+    .collect()
+}
+
+/// The faceplate: the largest set of triangles sharing (within 8°) one normal.
+/// Returns its area-weighted centroid and normal.
+fn sprue_site(plug: &TriangleMesh) -> (Vec3, Vec3) {
+    let faces: Vec<(Vec3, f64, Vec3)> = (0..plug.triangles.len())
+        .map(|t| {
+            let [a, b, c] = plug.triangle_vertices(t);
+            let n = (b - a).cross(&(c - a));
+            let area = 0.5 * n.norm();
+            (
+                n.try_normalize(1e-30).unwrap_or(Vec3::z()),
+                area,
+                (a + b + c) / 3.0,
+            )
+        })
+        .collect();
+    let cos_tol = 8f64.to_radians().cos();
+    let step = (faces.len() / 400).max(1);
+    let best = (0..faces.len())
+        .step_by(step)
+        .map(|i| {
+            let n = faces[i].0;
+            let area: f64 = faces
+                .iter()
+                .filter(|f| f.0.dot(&n) > cos_tol)
+                .map(|f| f.1)
+                .sum();
+            (area, n)
+        })
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|x| x.1)
+        .unwrap_or(Vec3::z());
+    let (mut sum, mut area) = (Vec3::zeros(), 0.0);
+    for f in faces.iter().filter(|f| f.0.dot(&best) > cos_tol) {
+        sum += f.2 * f.1;
+        area += f.1;
+    }
+    (
+        if area > 0.0 {
+            sum / area
+        } else {
+            Vec3::zeros()
+        },
+        best,
+    )
+}
+
+/// Local maxima of height along `up` (within 3 mm), away from the sprue, highest first.
+fn vent_sites(plug: &TriangleMesh, up: &Vec3, sprue: &Vec3, max_vents: usize) -> Vec<Vec3> {
+    let radius = 3e-3;
+    let h: Vec<f64> = plug.vertices.iter().map(|v| v.dot(up)).collect();
+    let sprue_h = sprue.dot(up);
+    let tree = f2e_geom::KdTree::new(&plug.vertices);
+    let mut maxima: Vec<(f64, Vec3)> = (0..plug.vertices.len())
+        .into_par_iter()
+        .filter_map(|i| {
+            let v = plug.vertices[i];
+            let lateral = (v - sprue) - up * (v - sprue).dot(up);
+            if lateral.norm() < radius || h[i] < sprue_h - 1e-3 {
+                return None;
+            }
+            let mut out = Vec::new();
+            f2e_geom::NearestNeighbors::radius(&tree, &v, radius, &mut out);
+            out.iter().all(|n| h[n.index] <= h[i]).then_some((h[i], v))
+        })
+        .collect();
+    maxima.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut chosen: Vec<Vec3> = Vec::new();
+    for (_, v) in maxima {
+        if chosen.len() >= max_vents {
+            break;
+        }
+        if chosen.iter().all(|c| (c - v).norm() > radius) {
+            chosen.push(v);
+        }
+    }
+    chosen
+}
+
+/// Median distance from A's pin side vertices to B's surface.
+fn measure_key_clearance(
+    a: &TriangleMesh,
+    b: &TriangleMesh,
+    keys: &[Vec3],
+    config: &MouldConfig,
+) -> f64 {
+    let bvh_b = TriangleBvh::new(b);
+    let r = 0.5 * config.key_diameter_m;
+    let mut d: Vec<f64> = a
+        .vertices
+        .iter()
+        .filter(|v| {
+            keys.iter().any(|k| {
+                let rel = *v - k;
+                let radial = rel.x.hypot(rel.y);
+                (radial - r).abs() < 0.5 * config.voxel_size_m
+                    && rel.z > 0.3 * config.key_height_m
+                    && rel.z < 0.7 * config.key_height_m
+            })
+        })
+        .filter_map(|v| {
+            bvh_b
+                .closest_point(v, f64::INFINITY)
+                .map(|h| h.distance_sq.sqrt())
+        })
+        .collect();
+    d.sort_by(f64::total_cmp);
+    d.get(d.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// A as is (outer face z = lo down), B turned over about x, both on z = 0, side by side.
+fn lay_flat(
+    a: &TriangleMesh,
+    b: &TriangleMesh,
+    lo: &Vec3,
+    hi: &Vec3,
+    gap: f64,
+) -> (TriangleMesh, TriangleMesh) {
+    let a_print = a.transformed(&Se3 {
+        rotation: So3::identity(),
+        translation: -*lo,
+    });
+    let flip = So3::exp(&Vec3::new(std::f64::consts::PI, 0.0, 0.0));
+    // After the flip (x, y, z) -> (x, -y, -z): B's top face (z = hi.z) goes to z = -hi.z.
+    let shift = Vec3::new(-lo.x + (hi.x - lo.x) + gap, hi.y, hi.z);
+    let b_print = b.transformed(&Se3 {
+        rotation: flip,
+        translation: shift,
+    });
+    (a_print, b_print)
+}
+
+/// Undercut column count of `plug` drawn along `d` (coarse columns).
+fn undercut_count(plug: &TriangleMesh, d: &Vec3, spacing_m: f64) -> usize {
+    let (e1, e2) = orthonormal_pair(d);
+    let r = nalgebra::Matrix3::from_rows(&[e1.transpose(), e2.transpose(), d.transpose()]);
+    let local = TriangleMesh::new(
+        plug.vertices.iter().map(|v| r * v).collect(),
+        plug.triangles.clone(),
+    );
+    let lb = TriangleBvh::new(&local);
+    let (lo, hi) = local.bounds().unwrap_or((Vec3::zeros(), Vec3::zeros()));
+    columns(&lb, &lo, &hi, spacing_m)
+        .undercut
+        .iter()
+        .filter(|&&u| u)
+        .count()
+}
+
+/// Fibonacci-hemisphere candidates; the one with the least undercut area
+/// wins, then it is refined by tilts of 8, 4 and 2 degrees.
+fn best_draw_direction(plug: &TriangleMesh, config: &MouldConfig) -> Vec3 {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let n = config.draw_candidates;
+    let coarse = (config.column_spacing_m * 2.0).max(0.5e-3);
+    let candidates: Vec<Vec3> = (0..n)
+        .map(|i| {
+            let z = 1.0 - (i as f64 + 0.5) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            let th = golden * i as f64;
+            Vec3::new(r * th.cos(), r * th.sin(), z)
+        })
+        .collect();
+    let mut best = candidates
+        .par_iter()
+        .map(|d| (undercut_count(plug, d, coarse), *d))
+        .min_by_key(|x| x.0)
+        .unwrap_or((usize::MAX, Vec3::z()));
+    for step_deg in [8.0f64, 4.0, 2.0] {
+        let (e1, e2) = orthonormal_pair(&best.1);
+        let t = step_deg.to_radians().tan();
+        let tilts: Vec<Vec3> = [e1, -e1, e2, -e2]
+            .iter()
+            .map(|e| (best.1 + e * t).normalize())
+            .collect();
+        if let Some(c) = tilts
+            .par_iter()
+            .map(|d| (undercut_count(plug, d, coarse), *d))
+            .min_by_key(|x| x.0)
+            && c.0 < best.0
+        {
+            best = c;
+        }
+    }
+    best.1
 }

@@ -1,0 +1,75 @@
+//! The two-part mould on simple plugs with known answers.
+#![allow(clippy::unwrap_used)]
+
+use f2e_earplug::primitives::capped_cylinder;
+use f2e_earplug::{MouldConfig, SdfGrid, build_mould, check_mesh};
+use f2e_geom::{TriangleMesh, Vec3};
+
+fn solid(lo: Vec3, hi: Vec3, voxel: f64, f: impl Fn(&Vec3) -> f64 + Sync) -> TriangleMesh {
+    let mut g = SdfGrid::sample(&lo, &hi, voxel, 2, f).unwrap();
+    g.extract().unwrap()
+}
+
+/// A spool: a core cylinder along x with two flanges. Drawing along x traps
+/// the groove; drawing across x releases everything.
+fn spool() -> TriangleMesh {
+    let (a, b) = (Vec3::new(-0.006, 0.0, 0.0), Vec3::new(0.006, 0.0, 0.0));
+    let f = |p: &Vec3| {
+        let core = capped_cylinder(p, &a, &b, 0.0025);
+        let f1 = capped_cylinder(p, &a, &Vec3::new(-0.004, 0.0, 0.0), 0.005);
+        let f2 = capped_cylinder(p, &Vec3::new(0.004, 0.0, 0.0), &b, 0.005);
+        core.min(f1).min(f2)
+    };
+    solid(Vec3::repeat(-0.007), Vec3::repeat(0.007), 0.25e-3, f)
+}
+
+#[test]
+fn spool_mould_releases_across_its_axis() {
+    let plug = spool();
+    assert!(check_mesh(&plug).is_solid());
+    let config = MouldConfig {
+        voxel_size_m: 0.2e-3,
+        draw_candidates: 24,
+        ..MouldConfig::default()
+    };
+    let m = build_mould(&plug, &config).unwrap();
+    eprintln!(
+        "draw {:?}, undercut {:.2} mm2 depth {:.2} mm, cavity err {:.4}, key gap {:.3} mm, vents {}",
+        m.draw_direction.as_slice(),
+        m.undercut_area_m2 * 1e6,
+        m.max_undercut_depth_m * 1e3,
+        m.cavity_volume_error,
+        m.key_clearance_measured_m * 1e3,
+        m.vent_positions.len()
+    );
+    assert!(m.checks_a.is_solid() && m.checks_b.is_solid());
+    assert!(
+        m.draw_direction.x.abs() < 0.3,
+        "draw {:?} should be across the spool axis",
+        m.draw_direction
+    );
+    assert!(
+        m.max_undercut_depth_m < 0.2e-3,
+        "undercut {}",
+        m.max_undercut_depth_m
+    );
+    assert!(
+        m.cavity_volume_error < 0.01,
+        "cavity error {}",
+        m.cavity_volume_error
+    );
+    assert!(
+        (m.key_clearance_measured_m - config.key_clearance_m).abs() < 0.5 * config.voxel_size_m,
+        "key gap {}",
+        m.key_clearance_measured_m
+    );
+    // The printable layout: both halves on z = 0, not overlapping.
+    let (a_lo, a_hi) = m.half_a_print.bounds().unwrap();
+    let (b_lo, _) = m.half_b_print.bounds().unwrap();
+    assert!(
+        a_lo.z.abs() < 1e-6 && b_lo.z.abs() < 1e-6,
+        "{a_lo:?} {b_lo:?}"
+    );
+    assert!(b_lo.x > a_hi.x);
+    assert!(check_mesh(&m.half_b_print).is_solid());
+}
