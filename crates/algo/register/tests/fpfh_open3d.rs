@@ -23,7 +23,14 @@ fn fpfh_matches_open3d() {
         normals: Some(fx.normals.iter().map(|n| Vec3::from(*n)).collect()),
         colors: None,
     };
-    let ours = compute_fpfh(&cloud, &FpfhConfig { radius_m: fx.radius_m, max_neighbors: fx.max_nn }).unwrap();
+    let ours = compute_fpfh(
+        &cloud,
+        &FpfhConfig {
+            radius_m: fx.radius_m,
+            max_neighbors: fx.max_nn,
+        },
+    )
+    .unwrap();
     assert_eq!(ours.len(), fx.fpfh.len());
     let mut worst = 0.0f64;
     for (a, b) in ours.0.iter().zip(&fx.fpfh) {

@@ -1,0 +1,103 @@
+#!/usr/bin/env python3
+"""Open3D 0.20 on the clouds `register_eval export` wrote, with the same
+parameters, side by side with our timings from ours.json.
+
+    bench/.venv/bin/python bench/register/open3d_bench.py DIR
+
+Per pair: FPFH of both clouds, RANSAC on feature matching (mutual filter,
+edge-length + distance checkers, same iterations/confidence), point-to-plane
+ICP from the RANSAC result. Prints one markdown table.
+"""
+import json
+import pathlib
+import sys
+import time
+
+import numpy as np
+import open3d as o3d
+
+reg = o3d.pipelines.registration
+
+
+def load(d, k):
+    a = np.loadtxt(d / f"cloud_{k}.xyzn")
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(a[:, :3]))
+    pcd.normals = o3d.utility.Vector3dVector(a[:, 3:])
+    return pcd
+
+
+def err(T, truth):
+    E = np.linalg.inv(truth) @ T
+    c = np.clip((np.trace(E[:3, :3]) - 1) / 2, -1, 1)
+    return np.degrees(np.arccos(c)), np.linalg.norm(E[:3, 3]) * 1e3
+
+
+def stats(rows, key):
+    v = np.array([r[key] for r in rows])
+    return np.median(v), np.percentile(v, 99)
+
+
+def main():
+    d = pathlib.Path(sys.argv[1])
+    ours = json.loads((d / "ours.json").read_text())
+    p = ours["params"]
+    o3d.utility.random.seed(0)
+    cache = {}
+    o3d_rows = []
+    for pair in ours["pairs"]:
+        s, t = pair["source"], pair["target"]
+        src = cache.setdefault(s, load(d, s))
+        tgt = cache.setdefault(t, load(d, t))
+        truth = np.array(pair["truth"])
+        t0 = time.perf_counter()
+        param = o3d.geometry.KDTreeSearchParamHybrid(radius=p["fpfh_radius_m"], max_nn=p["fpfh_max_nn"])
+        fs = reg.compute_fpfh_feature(src, param)
+        ft = reg.compute_fpfh_feature(tgt, param)
+        t1 = time.perf_counter()
+        dist = p["ransac_max_correspondence_distance_m"]
+        checkers = [reg.CorrespondenceCheckerBasedOnEdgeLength(p["edge_length_ratio"]),
+                    reg.CorrespondenceCheckerBasedOnDistance(p["distance_check_m"])]
+        g = reg.registration_ransac_based_on_feature_matching(
+            src, tgt, fs, ft, p["mutual_filter"], dist,
+            reg.TransformationEstimationPointToPoint(False), p["ransac_n"], checkers,
+            reg.RANSACConvergenceCriteria(p["ransac_max_iterations"], p["ransac_confidence"]))
+        t2 = time.perf_counter()
+        icp = reg.registration_icp(
+            src, tgt, p["icp_max_correspondence_distance_m"], g.transformation,
+            reg.TransformationEstimationPointToPlane(),
+            reg.ICPConvergenceCriteria(max_iteration=p["icp_max_iterations"]))
+        t3 = time.perf_counter()
+        gd, gm = err(g.transformation, truth)
+        rd, rm = err(icp.transformation, truth)
+        o3d_rows.append({"fpfh_s": t1 - t0, "ransac_s": t2 - t1, "icp_s": t3 - t2,
+                         "global_rot_deg": gd, "global_trans_mm": gm, "rot_deg": rd, "trans_mm": rm})
+    ours_rows = [q["ours"] for q in ours["pairs"]]
+    n = len(ours_rows)
+
+    def success(rows):
+        return sum(1 for r in rows if r["rot_deg"] < 1.0 and r["trans_mm"] < 2.0) / max(n, 1)
+
+    print(f"{n} pairs, {len(cache)} clouds, ~{np.mean([len(c.points) for c in cache.values()]):.0f} points each, "
+          f"our threads: {p['threads']}, open3d {o3d.__version__}")
+    print("| stage | ours ms/pair | Open3D ms/pair | speed-up |")
+    print("| --- | --- | --- | --- |")
+    for key, name in [("fpfh_s", "FPFH (2 clouds)"), ("ransac_s", "matching + RANSAC"), ("icp_s", "ICP point-to-plane")]:
+        a = np.mean([r[key] for r in ours_rows]) * 1e3
+        b = np.mean([r[key] for r in o3d_rows]) * 1e3
+        print(f"| {name} | {a:.1f} | {b:.1f} | {b / a:.2f}x |")
+    a = np.mean([r["fpfh_s"] + r["ransac_s"] for r in ours_rows]) * 1e3
+    b = np.mean([r["fpfh_s"] + r["ransac_s"] for r in o3d_rows]) * 1e3
+    print(f"| FPFH + RANSAC | {a:.1f} | {b:.1f} | {b / a:.2f}x |")
+    print()
+    print("| | success (<1 deg, <2 mm) | global median deg / mm | final median deg / mm | final p99 deg / mm |")
+    print("| --- | --- | --- | --- | --- |")
+    for name, rows in [("ours", ours_rows), ("Open3D", o3d_rows)]:
+        gd, _ = stats(rows, "global_rot_deg")
+        gm, _ = stats(rows, "global_trans_mm")
+        md, pd = stats(rows, "rot_deg")
+        mm, pm = stats(rows, "trans_mm")
+        print(f"| {name} | {100 * success(rows):.1f} % | {gd:.3f} / {gm:.3f} | {md:.4f} / {mm:.4f} | {pd:.4f} / {pm:.4f} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,318 @@
+//! Accuracy and speed of f2e_register on simulated recordings (f2e_sim).
+//!
+//! ```text
+//! cargo run --release -p f2e_register --example register_eval -- eval [--seeds 0,1,2] [--frames 40] [--method point-to-plane|gicp|colored]
+//! cargo run --release -p f2e_register --example register_eval -- export DIR [--seed 0] [--frames 40] [--gap 3]
+//! ```
+//! `eval` registers every pair 1, 3 and 6 frames apart with `register_pair`
+//! (global, then local) on robot and hand captures of each seed and prints
+//! success rate, median and 99th-percentile errors. `export` writes the
+//! clouds of one recording (`cloud_{k}.xyzn`), the pairs with their true
+//! `target_from_source` and our per-stage timings (`ours.json`) for
+//! `bench/register/open3d_bench.py`, which runs Open3D on the same clouds.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use f2e_geom::{PointCloud, Se3};
+use f2e_register::icp::icp_point_to_plane_with_index;
+use f2e_register::ransac::ransac_fpfh_with_index;
+use f2e_register::*;
+use f2e_sim::{SimConfig, simulate_in_memory};
+use std::io::Write;
+use std::time::Instant;
+
+fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// Radius of the crop around the true ear centre, metres: the registration
+/// edges of the pipeline work on the ear region, not the whole head.
+const EAR_CROP_RADIUS_M: f64 = 0.045;
+
+/// Simulates `frames` frames with the default per-frame motion (the arc is
+/// scaled from the default 100 frames), returns ear-cropped camera-frame
+/// clouds and the true `world_from_camera` of each frame.
+fn clouds(config: &SimConfig) -> (Vec<PointCloud>, Vec<Se3>) {
+    let mut config = config.clone();
+    config.trajectory.arc_deg *= config.frames as f64 / 100.0;
+    let t0 = Instant::now();
+    let (rec, gt) = simulate_in_memory(&config).expect("simulation");
+    eprintln!(
+        "simulated {} frames in {:.1} s",
+        rec.frames.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let cfg = DepthToCloudConfig::default();
+    let poses: Vec<Se3> = gt.world_from_camera.iter().map(|p| p.1).collect();
+    let clouds = rec
+        .frames
+        .iter()
+        .zip(&poses)
+        .map(|(f, world_from_camera)| {
+            let rgb = f
+                .image
+                .as_ref()
+                .map(|i| (i.rgb.as_slice(), i.width, i.height));
+            let c = depth_to_cloud(
+                &f.depth.depth_m,
+                f.depth.width,
+                f.depth.height,
+                &f.camera,
+                rgb,
+                &cfg,
+            )
+            .expect("cloud");
+            let centre = world_from_camera
+                .inverse()
+                .transform_point(&gt.landmarks.ear_center);
+            c.filter_indices(|i| (c.points[i] - centre).norm() < EAR_CROP_RADIUS_M)
+        })
+        .collect();
+    (clouds, poses)
+}
+
+fn error(est: &Se3, truth: &Se3) -> (f64, f64) {
+    let e = truth.inverse() * *est;
+    (e.rotation_angle().to_degrees(), e.translation.norm() * 1e3)
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+fn eval(args: &[String]) {
+    let seeds: Vec<u64> = arg(args, "--seeds", "0,1,2".to_string())
+        .split(',')
+        .filter_map(|s| s.parse().ok())
+        .collect();
+    let frames: u32 = arg(args, "--frames", 40);
+    let method = match arg(args, "--method", "point-to-plane".to_string()).as_str() {
+        "gicp" => LocalMethod::Gicp,
+        "colored" => LocalMethod::Colored,
+        _ => LocalMethod::PointToPlane,
+    };
+    let config = RegistrationConfig {
+        method,
+        ..Default::default()
+    };
+    println!(
+        "| capture | seed | gap | pairs | success | median deg | median mm | p99 deg | p99 mm | ms/pair |"
+    );
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    let mut all = (0usize, 0usize, Vec::new(), Vec::new());
+    for capture in ["robot", "hand"] {
+        for &seed in &seeds {
+            let mut sim = if capture == "robot" {
+                SimConfig::robot_default(seed)
+            } else {
+                SimConfig::hand_default(seed)
+            };
+            sim.frames = frames;
+            let (clouds, poses) = clouds(&sim);
+            let prepared: Vec<PreparedCloud> = clouds
+                .into_iter()
+                .map(|c| prepare(c, &config).expect("prepare"))
+                .collect();
+            for gap in [1usize, 3, 6] {
+                let (mut ok, mut n, mut rot, mut tra) = (0, 0, Vec::new(), Vec::new());
+                let t0 = Instant::now();
+                for s in 0..prepared.len().saturating_sub(gap) {
+                    let t = s + gap;
+                    let truth = poses[t].inverse() * poses[s];
+                    let r = register_pair(&prepared[s], &prepared[t], None, &config).expect("pair");
+                    let (d, m) = error(&r.target_from_source, &truth);
+                    n += 1;
+                    if r.converged && d < 1.0 && m < 2.0 {
+                        ok += 1;
+                    }
+                    rot.push(d);
+                    tra.push(m);
+                }
+                let ms = t0.elapsed().as_secs_f64() * 1e3 / n.max(1) as f64;
+                all.0 += ok;
+                all.1 += n;
+                all.2.extend(rot.iter().copied());
+                all.3.extend(tra.iter().copied());
+                println!(
+                    "| {capture} | {seed} | {gap} | {n} | {:.1} % | {:.4} | {:.4} | {:.4} | {:.4} | {ms:.0} |",
+                    100.0 * ok as f64 / n.max(1) as f64,
+                    percentile(&mut rot.clone(), 0.5),
+                    percentile(&mut tra.clone(), 0.5),
+                    percentile(&mut rot, 0.99),
+                    percentile(&mut tra, 0.99),
+                );
+            }
+        }
+    }
+    println!(
+        "| all | | | {} | {:.2} % | {:.4} | {:.4} | {:.4} | {:.4} | |",
+        all.1,
+        100.0 * all.0 as f64 / all.1.max(1) as f64,
+        percentile(&mut all.2.clone(), 0.5),
+        percentile(&mut all.3.clone(), 0.5),
+        percentile(&mut all.2, 0.99),
+        percentile(&mut all.3, 0.99),
+    );
+}
+
+/// Parameters shared with `open3d_bench.py` (written to `params.json`).
+fn bench_params() -> (FpfhConfig, RansacConfig, IcpConfig) {
+    let fpfh = FpfhConfig {
+        radius_m: 0.005,
+        max_neighbors: 100,
+    };
+    let ransac = RansacConfig {
+        refine_with_inliers: false,
+        ..Default::default()
+    };
+    let icp = IcpConfig {
+        max_correspondence_distance_m: 0.002,
+        max_iterations: 30,
+        kernel: RobustKernel::None,
+        ..Default::default()
+    };
+    (fpfh, ransac, icp)
+}
+
+fn export(args: &[String]) {
+    let dir = std::path::PathBuf::from(args.get(1).expect("export DIR"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let seed: u64 = arg(args, "--seed", 0);
+    let frames: u32 = arg(args, "--frames", 40);
+    let gap: usize = arg(args, "--gap", 3);
+    let capture = arg(args, "--capture", "robot".to_string());
+    let mut sim = if capture == "hand" {
+        SimConfig::hand_default(seed)
+    } else {
+        SimConfig::robot_default(seed)
+    };
+    sim.frames = frames;
+    let (clouds, poses) = clouds(&sim);
+    for (k, c) in clouds.iter().enumerate() {
+        let mut f = std::io::BufWriter::new(
+            std::fs::File::create(dir.join(format!("cloud_{k}.xyzn"))).unwrap(),
+        );
+        let normals = c.normals.as_ref().unwrap();
+        for (p, n) in c.points.iter().zip(normals) {
+            writeln!(
+                f,
+                "{:.9} {:.9} {:.9} {:.9} {:.9} {:.9}",
+                p.x, p.y, p.z, n.x, n.y, n.z
+            )
+            .unwrap();
+        }
+    }
+    let (fpfh_cfg, ransac_cfg, icp_cfg) = bench_params();
+    let mut pairs = Vec::new();
+    for s in 0..clouds.len().saturating_sub(gap) {
+        let t = s + gap;
+        let truth = poses[t].inverse() * poses[s];
+        let (src, tgt) = (&clouds[s], &clouds[t]);
+        // Timed exactly like the Open3D side: FPFH of both clouds, RANSAC, ICP.
+        let t0 = Instant::now();
+        let tree_t = f2e_geom::KdTree::new(&tgt.points);
+        let fs = compute_fpfh(src, &fpfh_cfg).unwrap();
+        let ft = fpfh::compute_fpfh_with_index(tgt, &tree_t, &fpfh_cfg).unwrap();
+        let t1 = Instant::now();
+        let ransac_cfg = RansacConfig {
+            seed: s as u64,
+            ..ransac_cfg.clone()
+        };
+        let g = ransac_fpfh_with_index(src, &fs, tgt, &ft, &tree_t, &ransac_cfg).unwrap();
+        let t2 = Instant::now();
+        let icp = icp_point_to_plane_with_index(src, tgt, &tree_t, &g.target_from_source, &icp_cfg)
+            .unwrap();
+        let t3 = Instant::now();
+        let (gd, gm) = error(&g.target_from_source, &truth);
+        let (d, m) = error(&icp.target_from_source, &truth);
+        let mt = truth.matrix();
+        eprintln!(
+            "pair {s}->{t}: {} / {} points, fpfh {:.3} s ransac {:.3} s ({} it) icp {:.3} s, err {d:.4} deg {m:.4} mm",
+            src.len(),
+            tgt.len(),
+            (t1 - t0).as_secs_f64(),
+            (t2 - t1).as_secs_f64(),
+            g.iterations,
+            (t3 - t2).as_secs_f64()
+        );
+        pairs.push(serde_json::json!({
+            "source": s, "target": t,
+            "truth": (0..4).map(|r| (0..4).map(|c| mt[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+            "ours": {
+                "fpfh_s": (t1 - t0).as_secs_f64(), "ransac_s": (t2 - t1).as_secs_f64(), "icp_s": (t3 - t2).as_secs_f64(),
+                "ransac_iterations": g.iterations, "icp_iterations": icp.iterations,
+                "global_rot_deg": gd, "global_trans_mm": gm, "rot_deg": d, "trans_mm": m,
+                "fitness": icp.fitness, "rmse_m": icp.rmse_m,
+            }
+        }));
+    }
+    let out = serde_json::json!({
+        "params": {
+            "fpfh_radius_m": fpfh_cfg.radius_m, "fpfh_max_nn": fpfh_cfg.max_neighbors,
+            "ransac_max_correspondence_distance_m": ransac_cfg.max_correspondence_distance_m,
+            "ransac_n": ransac_cfg.ransac_n, "ransac_max_iterations": ransac_cfg.max_iterations,
+            "ransac_confidence": ransac_cfg.confidence, "mutual_filter": ransac_cfg.mutual_filter,
+            "edge_length_ratio": ransac_cfg.checkers.edge_length_ratio, "distance_check_m": ransac_cfg.checkers.distance_m,
+            "icp_max_correspondence_distance_m": icp_cfg.max_correspondence_distance_m, "icp_max_iterations": icp_cfg.max_iterations,
+            "threads": rayon::current_num_threads(),
+        },
+        "pairs": pairs,
+    });
+    std::fs::write(
+        dir.join("ours.json"),
+        serde_json::to_string_pretty(&out).unwrap(),
+    )
+    .unwrap();
+    eprintln!(
+        "wrote {} clouds and {} pairs to {}",
+        clouds.len(),
+        out["pairs"].as_array().map_or(0, |a| a.len()),
+        dir.display()
+    );
+}
+
+fn diag(args: &[String]) {
+    let mut sim = SimConfig::robot_default(arg(args, "--seed", 0));
+    sim.frames = 3;
+    let (clouds, poses) = clouds(&sim);
+    let (src, tgt) = (&clouds[0], &clouds[1]);
+    let tree = f2e_geom::KdTree::new(&tgt.points);
+    let truth = poses[1].inverse() * poses[0];
+    let cfg = IcpConfig::default();
+    for (name, t) in [
+        ("identity", Se3::identity()),
+        ("truth", truth),
+        ("inverse", truth.inverse()),
+    ] {
+        let (_, n) = information::information_matrix(src, tgt, &tree, &t, 0.002);
+        eprintln!("{name}: fitness {:.3}", n as f64 / src.len() as f64);
+    }
+    let r = icp_point_to_plane_with_index(src, tgt, &tree, &truth, &cfg).unwrap();
+    eprintln!(
+        "icp from truth: {:?} err {:?}",
+        (r.converged, r.fitness, r.rmse_m),
+        error(&r.target_from_source, &truth)
+    );
+    eprintln!("truth motion: {:?}", error(&truth, &Se3::identity()));
+    let b = src.bounds().unwrap();
+    eprintln!("bounds {:?} {:?}", b.0.as_slice(), b.1.as_slice());
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("eval") => eval(&args),
+        Some("export") => export(&args),
+        Some("diag") => diag(&args),
+        _ => eprintln!(
+            "usage: register_eval eval [--seeds 0,1,2] [--frames 40] | export DIR [--seed 0] [--gap 3] [--capture robot|hand]"
+        ),
+    }
+}
