@@ -11,6 +11,7 @@
 //! | [`triangle_bvh`] | [`TriangleBvh`]: exact closest point and first ray hit on a mesh |
 //! | [`ear_region`] | [`estimate_ear_region`]: the ear ball from where the cameras aim |
 //! | [`ear_model`] | [`ear_model`]: crop, card removal, largest component, spikes, Taubin smoothing, hole filling |
+//! | [`render`] | [`render_views`]: software-rendered shaded views for the docs |
 //! | [`error`] | [`SurfaceError`]: invalid input |
 #![deny(missing_docs)]
 
@@ -20,6 +21,7 @@ pub mod error;
 mod fast_hash;
 pub mod marching_cubes;
 pub mod metrics;
+pub mod render;
 #[cfg(test)]
 mod test_scenes;
 pub(crate) mod topology;
@@ -34,5 +36,6 @@ pub use metrics::{
     SurfaceMetrics, SurfaceMetricsConfig, ThresholdFractions, VisibilityConfig, sample_surface,
     surface_metrics, surface_metrics_with, visible_triangles,
 };
+pub use render::{RgbBuffer, render_views};
 pub use triangle_bvh::{ClosestPoint, TriangleBvh};
 pub use tsdf::{TsdfConfig, TsdfDerived, TsdfVolume};

@@ -1,6 +1,9 @@
 //! Removing the feature card: the largest plane among the cropped vertices
-//! (RANSAC), accepted as the card only if enough vertices lie on it and they
-//! are unsaturated (the card is printed black on white, skin is not).
+//! (RANSAC), accepted as the card only if enough vertices lie on it and most
+//! of them have card colours (black, white or strongly saturated print, while
+//! skin is moderately saturated). Vertices on the plane with card colours,
+//! and on-plane vertices next to them, are removed; skin that crosses the
+//! plane (the ear through the card's hole) stays.
 
 use super::config::{CardPlane, EarModelConfig};
 use crate::topology::select_triangles;
@@ -17,6 +20,12 @@ fn saturation(c: &[f32; 3]) -> f32 {
     if max <= 0.0 { 0.0 } else { (max - min) / max }
 }
 
+fn card_colored(c: &[f32; 3], config: &EarModelConfig) -> bool {
+    let s = saturation(c);
+    let [lo, hi] = config.card_skin_saturation_range;
+    s < lo || s > hi
+}
+
 /// The mesh without the card, and the card plane if one was found.
 pub(crate) fn remove_card(
     mesh: &TriangleMesh,
@@ -26,18 +35,30 @@ pub(crate) fn remove_card(
         return (mesh.clone(), None);
     };
     let tol = config.card_plane_tolerance_m;
-    let on_card: Vec<bool> = mesh
+    let on_plane: Vec<bool> = mesh
         .vertices
         .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            (normal.dot(p) - offset).abs() <= tol
+        .map(|p| (normal.dot(p) - offset).abs() <= tol)
+        .collect();
+    let mut on_card: Vec<bool> = (0..mesh.vertices.len())
+        .map(|i| {
+            on_plane[i]
                 && mesh
                     .colors
                     .as_ref()
-                    .is_none_or(|c| saturation(&c[i]) <= config.card_max_saturation)
+                    .is_none_or(|c| card_colored(&c[i], config))
         })
         .collect();
+    // Blended colours at print edges can look like skin: take on-plane
+    // vertices next to two card vertices as well.
+    let adj = crate::topology::vertex_neighbors(mesh);
+    let grown: Vec<bool> = (0..mesh.vertices.len())
+        .map(|i| {
+            on_card[i]
+                || (on_plane[i] && adj[i].iter().filter(|&&j| on_card[j as usize]).count() >= 2)
+        })
+        .collect();
+    on_card = grown;
     let keep: Vec<bool> = mesh
         .triangles
         .iter()
@@ -87,10 +108,11 @@ fn find_card_plane(mesh: &TriangleMesh, config: &EarModelConfig) -> Option<(Vec3
         .filter(|&i| (normal.dot(&mesh.vertices[i]) - offset).abs() <= tol)
         .collect();
     if let Some(colors) = &mesh.colors {
-        let mut sats: Vec<f32> = inliers.iter().map(|&i| saturation(&colors[i])).collect();
-        let mid = sats.len() / 2;
-        let (_, median, _) = sats.select_nth_unstable_by(mid, f32::total_cmp);
-        if *median > config.card_max_saturation {
+        let card = inliers
+            .iter()
+            .filter(|&&i| card_colored(&colors[i], config))
+            .count();
+        if (card as f64) < config.card_min_color_fraction * inliers.len() as f64 {
             return None;
         }
     }

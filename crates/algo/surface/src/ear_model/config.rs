@@ -17,10 +17,13 @@ pub struct EarModelConfig {
     /// A plane is the card only if at least this fraction of the cropped
     /// mesh's vertices lie on it.
     pub card_min_vertex_fraction: f64,
-    /// … and the median colour saturation of those vertices is below this
-    /// (skin is saturated, the printed card is black and white). Without
-    /// vertex colours the plane test alone decides.
-    pub card_max_saturation: f32,
+    /// Colour saturations in this range look like skin; the printed card
+    /// (black grid, white and strongly coloured cells) falls outside it.
+    pub card_skin_saturation_range: [f32; 2],
+    /// A plane is the card only if at least this fraction of the vertices on
+    /// it have card colours. Without vertex colours the plane test alone
+    /// decides.
+    pub card_min_color_fraction: f64,
     /// RANSAC iterations of the card-plane search.
     pub card_ransac_iterations: usize,
     /// Seed of the card-plane RANSAC.
@@ -47,7 +50,8 @@ impl Default for EarModelConfig {
             remove_card: true,
             card_plane_tolerance_m: 0.0015,
             card_min_vertex_fraction: 0.08,
-            card_max_saturation: 0.25,
+            card_skin_saturation_range: [0.2, 0.7],
+            card_min_color_fraction: 0.5,
             card_ransac_iterations: 300,
             seed: 0,
             spike_factor: 2.5,

@@ -2,67 +2,75 @@
 //! project every voxel of those blocks into the depth map and update the
 //! weighted running average (Curless & Levoy 1996, eq. 1-2).
 
-use super::config::{BLOCK_EDGE, BLOCK_VOXELS};
+use super::config::BLOCK_EDGE;
 use super::volume::{MAX_BLOCK_COORD, TsdfVolume};
 use crate::error::SurfaceError;
 use f2e_geom::{PinholeCamera, Se3, Vec3};
 use rayon::prelude::*;
 
-/// Per-pixel reading weights of one frame; 0 marks an unusable pixel.
+/// Per-pixel reading weights of one frame (0 marks an unusable pixel) and
+/// the largest valid depth.
 fn pixel_weights(
     volume: &TsdfVolume,
     depth_m: &[f32],
     width: usize,
     height: usize,
     camera: &PinholeCamera,
-) -> Vec<f32> {
+) -> (Vec<f32>, f32) {
     let cfg = &volume.config;
     let (zmin, zmax) = (cfg.min_depth_m as f32, cfg.max_depth_m as f32);
     let valid = |z: f32| z.is_finite() && z >= zmin && z <= zmax;
-    let point = |col: usize, row: usize| {
-        camera.back_project_pixel(col as u32, row as u32, depth_m[col + width * row] as f64)
-    };
+    // Unit-z rays per column and row: a pixel's point is (rx z, ry z, z).
+    let rx: Vec<f32> = (0..width)
+        .map(|c| ((c as f64 + 0.5 - camera.cx) / camera.fx) as f32)
+        .collect();
+    let ry: Vec<f32> = (0..height)
+        .map(|r| ((r as f64 + 0.5 - camera.cy) / camera.fy) as f32)
+        .collect();
     // Neighbours farther apart than this along z are a depth edge, not a slope.
-    let edge_jump_m = 4.0 * volume.derived.truncation_m;
+    let edge_jump_m = (4.0 * volume.derived.truncation_m) as f32;
+    let reference = cfg.weight_reference_depth_m as f32;
+    let min_cos = cfg.min_view_cosine as f32;
+    let by_angle = cfg.weight_by_view_angle;
     let mut weights = vec![0f32; width * height];
-    weights
+    let max_depth = weights
         .par_chunks_mut(width)
         .enumerate()
-        .for_each(|(row, out)| {
+        .map(|(row, out)| {
+            let mut row_max = 0f32;
+            let at = |c: usize, r: usize| depth_m[c + width * r];
             for (col, w) in out.iter_mut().enumerate() {
-                let z = depth_m[col + width * row];
+                let z = at(col, row);
                 if !valid(z) {
                     continue;
                 }
-                let depth_factor = (cfg.weight_reference_depth_m / z as f64).powi(2);
-                let p = point(col, row);
-                let neighbour = |c: isize, r: isize| {
-                    if c < 0 || r < 0 || c as usize >= width || r as usize >= height {
-                        return None;
-                    }
-                    let zn = depth_m[c as usize + width * r as usize];
-                    (valid(zn) && (zn - z).abs() as f64 <= edge_jump_m)
-                        .then(|| point(c as usize, r as usize))
+                let p = [rx[col] * z, ry[row] * z, z];
+                let point = |c: usize, r: usize| {
+                    let zn = at(c, r);
+                    (valid(zn) && (zn - z).abs() <= edge_jump_m)
+                        .then(|| [rx[c] * zn, ry[r] * zn, zn])
                 };
-                let (c, r) = (col as isize, row as isize);
-                let dx = match (neighbour(c + 1, r), neighbour(c - 1, r)) {
-                    (Some(a), Some(b)) => Some(a - b),
-                    (Some(a), None) => Some(a - p),
-                    (None, Some(b)) => Some(p - b),
+                let diff = |a: Option<[f32; 3]>, b: Option<[f32; 3]>| match (a, b) {
+                    (Some(a), Some(b)) => Some([a[0] - b[0], a[1] - b[1], a[2] - b[2]]),
+                    (Some(a), None) => Some([a[0] - p[0], a[1] - p[1], a[2] - p[2]]),
+                    (None, Some(b)) => Some([p[0] - b[0], p[1] - b[1], p[2] - b[2]]),
                     (None, None) => None,
                 };
-                let dy = match (neighbour(c, r + 1), neighbour(c, r - 1)) {
-                    (Some(a), Some(b)) => Some(a - b),
-                    (Some(a), None) => Some(a - p),
-                    (None, Some(b)) => Some(p - b),
-                    (None, None) => None,
-                };
-                let cosine = match (dx, dy) {
+                let right = (col + 1 < width).then(|| point(col + 1, row)).flatten();
+                let left = (col > 0).then(|| point(col - 1, row)).flatten();
+                let down = (row + 1 < height).then(|| point(col, row + 1)).flatten();
+                let up = (row > 0).then(|| point(col, row - 1)).flatten();
+                let cosine = match (diff(right, left), diff(down, up)) {
                     (Some(dx), Some(dy)) => {
-                        let n = dx.cross(&dy);
-                        let len = n.norm() * p.norm();
+                        let n = [
+                            dx[1] * dy[2] - dx[2] * dy[1],
+                            dx[2] * dy[0] - dx[0] * dy[2],
+                            dx[0] * dy[1] - dx[1] * dy[0],
+                        ];
+                        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
+                            * (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
                         if len > 0.0 {
-                            (n.dot(&p) / len).abs()
+                            ((n[0] * p[0] + n[1] * p[1] + n[2] * p[2]) / len).abs()
                         } else {
                             0.0
                         }
@@ -70,18 +78,17 @@ fn pixel_weights(
                     // An isolated reading: no slope to judge, keep it at full weight.
                     _ => 1.0,
                 };
-                if cosine < cfg.min_view_cosine {
+                if cosine < min_cos {
                     continue;
                 }
-                let angle_factor = if cfg.weight_by_view_angle {
-                    cosine
-                } else {
-                    1.0
-                };
-                *w = (depth_factor * angle_factor) as f32;
+                let depth_factor = (reference / z) * (reference / z);
+                *w = depth_factor * if by_angle { cosine } else { 1.0 };
+                row_max = row_max.max(z);
             }
-        });
-    weights
+            row_max
+        })
+        .reduce(|| 0.0, f32::max);
+    (weights, max_depth)
 }
 
 impl TsdfVolume {
@@ -128,16 +135,30 @@ impl TsdfVolume {
                 expected: 3 * rw as usize * rh as usize,
             });
         }
-        let weights = pixel_weights(self, depth_m, w, h, camera);
-        let touched = self.allocate_blocks(depth_m, &weights, w, camera, world_from_camera)?;
-        self.update_blocks(&touched, depth_m, &weights, camera, world_from_camera, rgb);
+        let (weights, max_depth_m) = pixel_weights(self, depth_m, w, h, camera);
+        if max_depth_m <= 0.0 {
+            self.frames_integrated += 1;
+            return Ok(());
+        }
+        let touched =
+            self.allocate_blocks(depth_m, &weights, w, camera, world_from_camera, max_depth_m)?;
+        // One cache line fetch per voxel: (depth, weight) side by side.
+        let readings: Vec<[f32; 2]> = depth_m
+            .iter()
+            .zip(&weights)
+            .map(|(&d, &w)| [d, w])
+            .collect();
+        self.update_blocks(&touched, &readings, camera, world_from_camera, rgb);
         self.frames_integrated += 1;
         self.has_color |= rgb.is_some() && self.config.integrate_color;
         Ok(())
     }
 
-    /// Allocates the blocks within the truncation band of the frame's points
-    /// and returns their indices (sorted, unique).
+    /// Allocates the blocks the frame's truncation band passes through and
+    /// returns their indices (sorted, unique). The band of a pixel is the
+    /// segment of its ray within ±truncation of the reading; pixels are
+    /// sampled at most half a block apart at the frame's far depth and each
+    /// segment at half-block steps, so no block the band crosses is missed.
     fn allocate_blocks(
         &mut self,
         depth_m: &[f32],
@@ -145,33 +166,37 @@ impl TsdfVolume {
         width: usize,
         camera: &PinholeCamera,
         world_from_camera: &Se3,
+        max_depth_m: f32,
     ) -> Result<Vec<u32>, SurfaceError> {
         let trunc = self.derived.truncation_m;
         let block = self.derived.block_size_m;
-        // Sample pixels about every truncation width at the far limit: the
-        // ±truncation boxes of neighbouring samples then overlap.
-        let stride =
-            ((trunc * camera.fx.min(camera.fy) / self.config.max_depth_m) as usize).clamp(1, 8);
+        let footprint_m = max_depth_m as f64 / camera.fx.min(camera.fy);
+        let stride = ((0.5 * block / footprint_m) as usize).clamp(1, 8);
+        let steps = (2.0 * trunc / (0.5 * block)).ceil().max(1.0) as i64;
         let rows: Vec<usize> = (0..depth_m.len() / width.max(1)).step_by(stride).collect();
-        let keys: Vec<[i64; 3]> = rows
+        let eye = world_from_camera.translation;
+        let mut keys: Vec<[i64; 3]> = rows
             .par_iter()
             .flat_map_iter(|&row| {
-                let mut out = Vec::new();
+                let mut out: Vec<[i64; 3]> = Vec::new();
+                let mut last = vec![[i64::MIN; 3]; steps as usize + 1];
                 for col in (0..width).step_by(stride) {
                     let i = col + width * row;
                     if weights[i] <= 0.0 {
                         continue;
                     }
-                    let p_in_camera =
-                        camera.back_project_pixel(col as u32, row as u32, depth_m[i] as f64);
+                    let z = depth_m[i] as f64;
+                    let p_in_camera = camera.back_project_pixel(col as u32, row as u32, z);
                     let p = world_from_camera.transform_point(&p_in_camera);
-                    let lo = ((p - Vec3::repeat(trunc)) / block).map(f64::floor);
-                    let hi = ((p + Vec3::repeat(trunc)) / block).map(f64::floor);
-                    for bz in lo.z as i64..=hi.z as i64 {
-                        for by in lo.y as i64..=hi.y as i64 {
-                            for bx in lo.x as i64..=hi.x as i64 {
-                                out.push([bx, by, bz]);
-                            }
+                    // Along the ray, from the reading -trunc to +trunc in z.
+                    let dir = (p - eye) / z;
+                    for (k, seen) in last.iter_mut().enumerate() {
+                        let dz = -trunc + 2.0 * trunc * k as f64 / steps as f64;
+                        let q = (p + dir * dz) / block;
+                        let key = [q.x.floor() as i64, q.y.floor() as i64, q.z.floor() as i64];
+                        if key != *seen {
+                            *seen = key;
+                            out.push(key);
                         }
                     }
                 }
@@ -186,10 +211,12 @@ impl TsdfVolume {
                 "a depth point falls in block {far:?}, beyond the ±{MAX_BLOCK_COORD} block range of the volume"
             )));
         }
-        let mut keys: Vec<[i32; 3]> = keys.into_iter().map(|c| c.map(|v| v as i32)).collect();
         keys.par_sort_unstable();
         keys.dedup();
-        let mut ids: Vec<u32> = keys.into_iter().map(|c| self.block_or_insert(c)).collect();
+        let mut ids: Vec<u32> = keys
+            .into_iter()
+            .map(|c| self.block_or_insert(c.map(|v| v as i32)))
+            .collect();
         ids.sort_unstable();
         Ok(ids)
     }
@@ -198,8 +225,7 @@ impl TsdfVolume {
     fn update_blocks(
         &mut self,
         touched: &[u32],
-        depth_m: &[f32],
-        weights: &[f32],
+        readings: &[[f32; 2]],
         camera: &PinholeCamera,
         world_from_camera: &Se3,
         rgb: Option<(&[u8], u32, u32)>,
@@ -216,8 +242,16 @@ impl TsdfVolume {
         for &i in touched {
             is_touched[i as usize] = true;
         }
-        // Voxel steps in the camera frame.
-        let step = [rot.column(0) * vs, rot.column(1) * vs, rot.column(2) * vs];
+        // Voxel steps in the camera frame (f32: the voxel maths is the hot loop).
+        let step: [[f32; 3]; 3] =
+            std::array::from_fn(|k| std::array::from_fn(|r| (rot[(r, k)] * vs) as f32));
+        let (fx, fy, cx, cy) = (
+            camera.fx as f32,
+            camera.fy as f32,
+            camera.cx as f32,
+            camera.cy as f32,
+        );
+        let (w_f, h_f) = (w_f as f32, h_f as f32);
         self.blocks
             .par_iter_mut()
             .zip(is_touched.par_iter())
@@ -228,51 +262,54 @@ impl TsdfVolume {
                     block.coords[1] as f64,
                     block.coords[2] as f64,
                 ) * (BLOCK_EDGE as f64 * vs);
-                let base_in_camera = camera_from_world.transform_point(&base);
-                for v in 0..BLOCK_VOXELS {
-                    let (x, y, z) = (
-                        v % BLOCK_EDGE,
-                        (v / BLOCK_EDGE) % BLOCK_EDGE,
-                        v / (BLOCK_EDGE * BLOCK_EDGE),
-                    );
-                    let p = base_in_camera
-                        + step[0] * x as f64
-                        + step[1] * y as f64
-                        + step[2] * z as f64;
-                    if p.z <= 0.0 {
-                        continue;
-                    }
-                    let u = camera.fx * p.x / p.z + camera.cx;
-                    let vv = camera.fy * p.y / p.z + camera.cy;
-                    if !(u >= 0.0 && vv >= 0.0 && u < w_f && vv < h_f) {
-                        continue;
-                    }
-                    let pix = u as usize + w * vv as usize;
-                    let wr = weights[pix];
-                    if wr <= 0.0 {
-                        continue;
-                    }
-                    let sdf = depth_m[pix] - p.z as f32;
-                    if sdf < -trunc {
-                        continue;
-                    }
-                    let tsdf = (sdf / trunc).min(1.0);
-                    let w_old = block.weight[v];
-                    let w_new = (w_old + wr).min(max_weight);
-                    let wr_eff = w_new - w_old;
-                    if wr_eff <= 0.0 {
-                        continue;
-                    }
-                    block.tsdf[v] = (block.tsdf[v] * w_old + tsdf * wr_eff) / w_new;
-                    block.weight[v] = w_new;
-                    if let Some((px, rw, rh)) = rgb {
-                        let cu = ((u / w_f * rw as f64) as usize).min(rw as usize - 1);
-                        let cv = ((vv / h_f * rh as f64) as usize).min(rh as usize - 1);
-                        let o = 3 * (cu + rw as usize * cv);
-                        let c = &mut block.color[v];
-                        for k in 0..3 {
-                            let mixed = (c[k] as f32 * w_old + px[o + k] as f32 * wr_eff) / w_new;
-                            c[k] = mixed.round().clamp(0.0, 255.0) as u8;
+                let b = camera_from_world.transform_point(&base);
+                let base_in_camera = [b.x as f32, b.y as f32, b.z as f32];
+                for z in 0..BLOCK_EDGE {
+                    for y in 0..BLOCK_EDGE {
+                        let row: [f32; 3] = std::array::from_fn(|r| {
+                            base_in_camera[r] + step[1][r] * y as f32 + step[2][r] * z as f32
+                        });
+                        for x in 0..BLOCK_EDGE {
+                            let v = x + BLOCK_EDGE * (y + BLOCK_EDGE * z);
+                            let p: [f32; 3] =
+                                std::array::from_fn(|r| row[r] + step[0][r] * x as f32);
+                            if p[2] <= 0.0 {
+                                continue;
+                            }
+                            let inv_z = 1.0 / p[2];
+                            let u = fx * p[0] * inv_z + cx;
+                            let vv = fy * p[1] * inv_z + cy;
+                            if !(u >= 0.0 && vv >= 0.0 && u < w_f && vv < h_f) {
+                                continue;
+                            }
+                            let [depth, wr] = readings[u as usize + w * vv as usize];
+                            if wr <= 0.0 {
+                                continue;
+                            }
+                            let sdf = depth - p[2];
+                            if sdf < -trunc {
+                                continue;
+                            }
+                            let tsdf = (sdf / trunc).min(1.0);
+                            let w_old = block.weight[v];
+                            let w_new = (w_old + wr).min(max_weight);
+                            let wr_eff = w_new - w_old;
+                            if wr_eff <= 0.0 {
+                                continue;
+                            }
+                            block.tsdf[v] = (block.tsdf[v] * w_old + tsdf * wr_eff) / w_new;
+                            block.weight[v] = w_new;
+                            if let Some((px, rw, rh)) = rgb {
+                                let cu = ((u / w_f * rw as f32) as usize).min(rw as usize - 1);
+                                let cv = ((vv / h_f * rh as f32) as usize).min(rh as usize - 1);
+                                let o = 3 * (cu + rw as usize * cv);
+                                let c = &mut block.color[v];
+                                for k in 0..3 {
+                                    let mixed =
+                                        (c[k] as f32 * w_old + px[o + k] as f32 * wr_eff) / w_new;
+                                    c[k] = mixed.round().clamp(0.0, 255.0) as u8;
+                                }
+                            }
                         }
                     }
                 }

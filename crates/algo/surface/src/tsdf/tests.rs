@@ -55,6 +55,17 @@ fn sphere_from_many_views_is_within_a_fraction_of_a_voxel() {
     assert!(max < 0.75 * config.voxel_size_m, "max error {max}");
     // The seen cap is open at its rim but manifold and consistently oriented,
     // with normals pointing out of the sphere (towards the cameras).
+    // No holes: every boundary edge lies on the rim of the seen cap, far
+    // from the cameras' central direction (block allocation missed nothing).
+    let axis = Vec3::new(0.3, -0.2, 1.0).normalize();
+    for (a, _) in crate::topology::boundary_edges(&mesh) {
+        let d = (mesh.vertices[a as usize] - center).normalize();
+        assert!(
+            d.dot(&axis) < 0.8f64.cos(),
+            "hole at {:?}",
+            mesh.vertices[a as usize]
+        );
+    }
     let report = edge_report(&mesh);
     assert_eq!(report.non_manifold_edges, 0, "{report:?}");
     assert_eq!(report.misoriented_edges, 0, "{report:?}");
