@@ -42,6 +42,8 @@ pub mod web;
 pub use app::RobotSettings;
 pub use error::CaptureError;
 pub use protocol::CaptureConfig;
-pub use replay::{ReplayConfig, ReplayReport, replay_recording};
+pub use replay::{
+    ReplayConfig, ReplayProgress, ReplayReport, replay_recording, replay_recording_with_progress,
+};
 pub use server::{RunningServer, ServeOptions, serve_blocking, start};
 pub use storage::ScanWriter;

@@ -184,12 +184,33 @@ enum Item {
     Imu(Vec<u8>),
 }
 
+/// Live counters of a replay, readable from another thread (e.g. to see
+/// how far it got when the server died).
+#[derive(Debug, Default)]
+pub struct ReplayProgress {
+    /// Frames sent.
+    pub frames_sent: std::sync::atomic::AtomicU64,
+    /// Frames acknowledged as stored.
+    pub frames_acked: std::sync::atomic::AtomicU64,
+}
+
 /// Streams `dir` to `server_url`.
 pub fn replay_recording(
     dir: &Path,
     server_url: &str,
     token: &str,
     config: &ReplayConfig,
+) -> Result<ReplayReport, CaptureError> {
+    replay_recording_with_progress(dir, server_url, token, config, &ReplayProgress::default())
+}
+
+/// [`replay_recording`], updating `progress` as it goes.
+pub fn replay_recording_with_progress(
+    dir: &Path,
+    server_url: &str,
+    token: &str,
+    config: &ReplayConfig,
+    progress: &ReplayProgress,
 ) -> Result<ReplayReport, CaptureError> {
     let timeout = Duration::from_secs_f64(config.timeout_s.max(0.1));
     if !(config.speed.is_finite() && config.speed >= 0.0)
@@ -214,6 +235,7 @@ pub fn replay_recording(
     let auth = json!({"token": token, "device": "fit2ear replay"});
     let mut client = SioClient::connect(server_url, &auth, timeout)?;
     let mut session = Session {
+        progress,
         client,
         window: 0,
         pending: BTreeMap::new(),
@@ -354,7 +376,8 @@ enum Pending {
     Call,
 }
 
-struct Session {
+struct Session<'a> {
+    progress: &'a ReplayProgress,
     client: SioClient,
     window: usize,
     pending: BTreeMap<u64, Pending>,
@@ -364,7 +387,7 @@ struct Session {
     timeout: Duration,
 }
 
-impl Session {
+impl Session<'_> {
     /// Handles one incoming packet; returns the data of a `Call` ack.
     fn handle(
         &mut self,
@@ -397,6 +420,9 @@ impl Session {
                     Pending::Frame(f, off) => {
                         if ok {
                             self.report.frames_acked += 1;
+                            self.progress
+                                .frames_acked
+                                .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
                         } else if data.get("retry").and_then(Value::as_bool) == Some(true) {
                             self.report.frames_resent += 1;
                             let dir = dir_for_resend.ok_or_else(|| {
@@ -522,6 +548,9 @@ impl Session {
         self.wait_for_in(|s| s.frames_in_flight() < window, deadline, Some(dir))?;
         self.emit_frame(dir, f, n_offset)?;
         self.report.frames_sent += 1;
+        self.progress
+            .frames_sent
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         Ok(())
     }
 
