@@ -2,7 +2,7 @@
 //! (translation part, SE(3) Umeyama alignment, no scale) and
 //! `evo_rpe tum GT EST` (translation part, delta 1 frame).
 
-use super::umeyama::umeyama_se3;
+use f2e_geom::alignment::umeyama_se3;
 use f2e_geom::{Se3, Vec3};
 
 /// Summary statistics of a set of errors, as evo prints them (metres).

@@ -112,7 +112,7 @@ fn solve_rotation(
             got: used,
         });
     }
-    let (rotation, s) = crate::procrustes::kabsch(&h);
+    let (rotation, s) = f2e_geom::alignment::kabsch_rotation(&h);
     let ratio = s[1] / s[0].max(f64::MIN_POSITIVE);
     if ratio < config.min_singular_ratio {
         return Err(RobotError::Degenerate(format!(

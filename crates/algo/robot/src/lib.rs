@@ -21,7 +21,6 @@ pub mod hand_eye;
 pub mod inverse_kinematics;
 pub mod kinematics;
 pub mod model;
-mod procrustes;
 
 pub use error::RobotError;
 pub use hand_eye::{HandEyeConfig, HandEyeResult, hand_eye_ax_xb, hand_eye_ax_xb_with};

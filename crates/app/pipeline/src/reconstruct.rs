@@ -145,10 +145,13 @@ pub fn reconstruct(
             .map(String::from),
         );
         if let Some(m) = &mould {
-            for (file, mesh) in mould_parts(m) {
-                f2e_io::write_stl(&dir.join(file), mesh)?;
-                outputs.push(file.to_string());
-            }
+            f2e_io::write_stl(&dir.join("mould_a.stl"), &m.half_a)?;
+            f2e_io::write_stl(&dir.join("mould_b.stl"), &m.half_b)?;
+            f2e_io::write_3mf(
+                &dir.join("mould.3mf"),
+                &[("mould_a", &m.half_a_print), ("mould_b", &m.half_b_print)],
+            )?;
+            outputs.extend(["mould_a.stl", "mould_b.stl", "mould.3mf"].map(String::from));
         }
         f2e_io::write_atomic(
             &dir.join("config.toml"),
@@ -248,9 +251,18 @@ fn fuse(
     Ok(mesh)
 }
 
-/// The printable parts of a mould, by output file name.
-fn mould_parts(m: &f2e_earplug::MouldResult) -> Vec<(&'static str, &TriangleMesh)> {
-    vec![("mould_a.stl", &m.half_a)]
+fn mould_json(m: &f2e_earplug::MouldResult) -> serde_json::Value {
+    serde_json::json!({
+        "draw_direction": [m.draw_direction.x, m.draw_direction.y, m.draw_direction.z],
+        "undercut_area_mm2": m.undercut_area_m2 * 1e6,
+        "max_undercut_depth_mm": m.max_undercut_depth_m * 1e3,
+        "cavity_volume_mm3": m.cavity_volume_m3 * 1e9,
+        "plug_volume_mm3": m.plug_volume_m3 * 1e9,
+        "cavity_volume_error": m.cavity_volume_error,
+        "key_clearance_mm": m.key_clearance_measured_m * 1e3,
+        "checks_a": serde_json::to_value(&m.checks_a).unwrap_or(serde_json::Value::Null),
+        "checks_b": serde_json::to_value(&m.checks_b).unwrap_or(serde_json::Value::Null),
+    })
 }
 
 fn earplug_json(plug: &f2e_earplug::EarplugResult) -> serde_json::Value {

@@ -4,6 +4,7 @@
 //!
 //! | module | what it holds |
 //! | --- | --- |
+//! | [`alignment`] | Kabsch/Umeyama closed-form rotation and rigid alignment (the one copy in the workspace) |
 //! | [`lie`] | [`So3`] and [`Se3`] over `f64`: exp/log, hat/vee, adjoint, left/right Jacobians and their inverses, interpolation |
 //! | [`camera`] | [`PinholeCamera`]: projection, back-projection, scaling to another resolution |
 //! | [`point_cloud`] | [`PointCloud`]: points with optional normals and colours |
@@ -18,6 +19,7 @@
 //! [`Vec3`] and carry their frame in their name (`p_in_camera`).
 #![deny(missing_docs)]
 
+pub mod alignment;
 pub mod camera;
 pub mod error;
 pub mod lie;

@@ -166,29 +166,6 @@ fn weighted_procrustes(axes: &[AxisPair], weights: &[f64]) -> (So3, [f64; 3]) {
     for (w, ((_, beta), (_, alpha))) in weights.iter().zip(axes) {
         h += beta * alpha.transpose() * *w;
     }
-    let (x, s) = kabsch(&h);
+    let (x, s) = f2e_geom::alignment::kabsch_rotation(&h);
     (x, s)
-}
-
-/// The rotation `X = V diag(1, 1, det) Uᵀ` maximising `tr(X H)` for
-/// `H = U S Vᵀ`, plus the sorted singular values.
-pub(crate) fn kabsch(h: &Mat3) -> (So3, [f64; 3]) {
-    let svd = h.svd(true, true);
-    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
-        return (So3::identity(), [0.0; 3]);
-    };
-    let v = v_t.transpose();
-    let d = (v * u.transpose()).determinant().signum();
-    // nalgebra does not sort singular values: flip the axis of the smallest.
-    let mut s = [
-        svd.singular_values[0],
-        svd.singular_values[1],
-        svd.singular_values[2],
-    ];
-    let smallest = (0..3).min_by(|&i, &j| s[i].total_cmp(&s[j])).unwrap_or(2);
-    let mut diag = Mat3::identity();
-    diag[(smallest, smallest)] = if d < 0.0 { -1.0 } else { 1.0 };
-    let x = v * diag * u.transpose();
-    s.sort_by(|a, b| b.total_cmp(a));
-    (So3::from_matrix_orthonormalized(&x), s)
 }
