@@ -2,7 +2,7 @@
 //! ear alone (what the paper did by hand in MeshLab and MeshMixer, §4.3).
 //!
 //! [`ear_model`] runs the named steps in order: crop to the ear ball, remove
-//! the feature card (plane + colour), keep the largest component, remove
+//! the feature card (plane + colour), keep the large components, remove
 //! spikes, Taubin-smooth (no shrinking), fill small holes.
 
 mod card;
@@ -45,7 +45,7 @@ pub fn ear_model(
         (cropped, None)
     };
     report.card = card;
-    let largest = keep_largest_component(&no_card, &mut report);
+    let largest = keep_large_components(&no_card, config.min_component_area_fraction, &mut report);
     let (despiked, spikes) =
         spikes::remove_spikes(&largest, config.spike_factor, config.spike_passes);
     report.spike_vertices_removed = spikes;
@@ -91,10 +91,13 @@ fn crop_to_ball(mesh: &TriangleMesh, region: &EarRegion, radius_m: f64) -> Trian
     select_triangles(mesh, &keep)
 }
 
-/// The component with the largest area.
-fn keep_largest_component(mesh: &TriangleMesh, report: &mut EarModelReport) -> TriangleMesh {
+/// The components with at least `fraction` of the largest one's area.
+fn keep_large_components(
+    mesh: &TriangleMesh,
+    fraction: f64,
+    report: &mut EarModelReport,
+) -> TriangleMesh {
     let (labels, count) = triangle_components(mesh);
-    report.components_removed = count.saturating_sub(1);
     if count <= 1 {
         return mesh.clone();
     }
@@ -103,10 +106,10 @@ fn keep_largest_component(mesh: &TriangleMesh, report: &mut EarModelReport) -> T
         let [a, b, c] = mesh.triangle_vertices(t);
         area[l as usize] += 0.5 * (b - a).cross(&(c - a)).norm();
     }
-    let best = (0..count)
-        .max_by(|&a, &b| area[a].total_cmp(&area[b]))
-        .unwrap_or(0) as u32;
-    let keep: Vec<bool> = labels.iter().map(|&l| l == best).collect();
+    let largest = area.iter().cloned().fold(0.0, f64::max);
+    let kept: Vec<bool> = area.iter().map(|&a| a >= fraction * largest).collect();
+    report.components_removed = kept.iter().filter(|&&k| !k).count();
+    let keep: Vec<bool> = labels.iter().map(|&l| kept[l as usize]).collect();
     select_triangles(mesh, &keep)
 }
 

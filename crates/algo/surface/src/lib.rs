@@ -10,7 +10,7 @@
 //! | [`metrics`] | [`surface_metrics`]: accuracy, completeness, Chamfer, p95 and threshold fractions in a ball; [`visible_triangles`]: what the cameras could see |
 //! | [`triangle_bvh`] | [`TriangleBvh`]: exact closest point and first ray hit on a mesh |
 //! | [`ear_region`] | [`estimate_ear_region`]: the ear ball from where the cameras aim |
-//! | [`ear_model`] | [`ear_model`]: crop, card removal, largest component, spikes, Taubin smoothing, hole filling |
+//! | [`ear_model`] | [`ear_model`]: crop, card removal, large components, spikes, Taubin smoothing, hole filling |
 //! | [`render`] | [`render_views`]: software-rendered shaded views for the docs |
 //! | [`error`] | [`SurfaceError`]: invalid input |
 #![deny(missing_docs)]

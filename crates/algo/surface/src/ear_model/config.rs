@@ -28,6 +28,10 @@ pub struct EarModelConfig {
     pub card_ransac_iterations: usize,
     /// Seed of the card-plane RANSAC.
     pub seed: u64,
+    /// Connected components with less than this fraction of the largest
+    /// one's area are dropped (the crop can split the ear into a few real
+    /// pieces; debris is much smaller).
+    pub min_component_area_fraction: f64,
     /// A vertex is a spike if it is farther than this many mean neighbour
     /// edge lengths from the centroid of its neighbours.
     pub spike_factor: f64,
@@ -54,12 +58,13 @@ impl Default for EarModelConfig {
             card_min_color_fraction: 0.5,
             card_ransac_iterations: 300,
             seed: 0,
+            min_component_area_fraction: 0.1,
             spike_factor: 2.5,
             spike_passes: 2,
             taubin_iterations: 5,
             taubin_lambda: 0.5,
             taubin_mu: -0.53,
-            max_hole_perimeter_m: 0.015,
+            max_hole_perimeter_m: 0.012,
         }
     }
 }
@@ -88,6 +93,12 @@ impl EarModelConfig {
             return bad(format!(
                 "Taubin needs 0 < lambda < 1 and mu < -lambda, got {} and {}",
                 self.taubin_lambda, self.taubin_mu
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.min_component_area_fraction) {
+            return bad(format!(
+                "min_component_area_fraction must be in [0, 1], got {}",
+                self.min_component_area_fraction
             ));
         }
         if !(self.spike_factor > 0.0 && self.max_hole_perimeter_m >= 0.0) {
@@ -119,7 +130,7 @@ pub struct EarModelReport {
     pub cropped_triangles: usize,
     /// The card, if one was found.
     pub card: Option<CardPlane>,
-    /// Connected components dropped (all but the largest).
+    /// Connected components dropped (those much smaller than the largest).
     pub components_removed: usize,
     /// Spike vertices removed.
     pub spike_vertices_removed: usize,
