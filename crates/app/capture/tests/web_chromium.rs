@@ -81,7 +81,7 @@ impl Page {
 }
 
 #[test]
-#[ignore = "hangs in this environment (the DevTools handshake never completes); run with --ignored to debug"]
+#[ignore = "hangs here, cause not found yet (suspect an unbounded read in the DevTools helper); run with --ignored to debug"]
 fn start_and_stop_from_the_page() {
     let Some(chrome) = chromium() else {
         eprintln!("skipped: no chromium");
