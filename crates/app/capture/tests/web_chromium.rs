@@ -29,6 +29,7 @@ fn http_get(port: u16, path: &str) -> String {
     let Ok(mut s) = TcpStream::connect(("127.0.0.1", port)) else {
         return String::new();
     };
+    let _ = s.set_read_timeout(Some(Duration::from_secs(2)));
     if write!(
         s,
         "GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nConnection: close\r\n\r\n"
@@ -81,7 +82,6 @@ impl Page {
 }
 
 #[test]
-#[ignore = "hangs here, cause not found yet (suspect an unbounded read in the DevTools helper); run with --ignored to debug"]
 fn start_and_stop_from_the_page() {
     let Some(chrome) = chromium() else {
         eprintln!("skipped: no chromium");
