@@ -185,9 +185,7 @@ pub fn reconstruct(
         surface_triangles: fused.triangles.len(),
         ear: serde_json::to_value(&ear.report).unwrap_or(serde_json::Value::Null),
         earplug: earplug_json(&plug),
-        mould: mould
-            .as_ref()
-            .map(|m| serde_json::json!({ "parts": mould_parts(m).len() })),
+        mould: mould.as_ref().map(mould_json),
         eval,
         warnings,
         outputs: {
