@@ -42,7 +42,7 @@ impl Default for LmConfig {
         Self {
             max_iterations: 50,
             initial_lambda: 1e-5,
-            relative_cost_tolerance: 1e-10,
+            relative_cost_tolerance: 1e-8,
             step_tolerance: 1e-10,
             gradient_tolerance: 1e-12,
             min_diagonal: 1e-9,

@@ -1,0 +1,164 @@
+//! [`FusionConfig`]: which sources enter the graph, its shape, noise models and
+//! the outlier handling. `Default` is the only place defaults live.
+
+use serde::{Deserialize, Serialize};
+
+/// Settings of [`crate::fuse`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FusionConfig {
+    /// Use IMU preintegration edges between adjacent frames (when samples exist).
+    pub use_imu: bool,
+    /// Use the arm's forward-kinematics poses (when a joint log exists).
+    pub use_robot: bool,
+    /// Frames per group; all pairs inside a group get a registration edge
+    /// ("full smoothing"). 1 keeps only consecutive edges.
+    pub group_size: usize,
+    /// Pairs whose registration overlap (inliers over the smaller cloud) is
+    /// below this are skipped.
+    pub min_overlap: f64,
+    /// Effective noise of one point-to-plane residual, m; the registration
+    /// information `Σ JᵀJ` is divided by its square. Larger than the depth noise
+    /// because neighbouring residuals are correlated.
+    pub registration_point_sigma_m: f64,
+    /// Cauchy scale of registration edges, in sigmas of the whitened residual.
+    pub registration_kernel_sigmas: f64,
+    /// After the robust solve, registration edges whose squared whitened error
+    /// exceeds this many times the median are dropped and the graph re-solved.
+    pub outlier_chi2_ratio: f64,
+    /// Loop-closure edges between non-adjacent frames that see the same part of
+    /// the ear (free-hand scans; robot scans do not need them).
+    pub loop_closures: bool,
+    /// Loop-closure candidates: camera centres closer than this, m.
+    pub loop_max_distance_m: f64,
+    /// Loop-closure candidates: viewing directions closer than this, degrees.
+    pub loop_max_angle_deg: f64,
+    /// Loop-closure candidates are at least this many frames apart.
+    pub loop_min_frame_gap: usize,
+    /// At most this many loop closures per frame.
+    pub loop_max_per_frame: usize,
+    /// Robot pose factor: translation noise of the kinematic camera pose, m.
+    pub robot_translation_sigma_m: f64,
+    /// Robot pose factor: rotation noise, rad.
+    pub robot_rotation_sigma_rad: f64,
+    /// Search range of the joint-log clock offset around the start-aligned
+    /// guess, s.
+    pub max_joint_clock_offset_s: f64,
+    /// Search range of the IMU-to-frames time offset, s.
+    pub max_imu_time_offset_s: f64,
+    /// Estimate the joint-log clock offset inside the graph too.
+    pub refine_clock_offset: bool,
+    /// Frames between the two poses of a hand-eye / camera-IMU motion pair.
+    pub calibration_step_frames: usize,
+    /// Gravity magnitude, m/s².
+    pub gravity_mps2: f64,
+    /// Prior sigma of the accelerometer bias, m/s².
+    pub accel_bias_prior_sigma_mps2: f64,
+    /// Prior sigma of the gyroscope bias, rad/s.
+    pub gyro_bias_prior_sigma_radps: f64,
+    /// Prior sigma of the camera-IMU lever arm around zero, m.
+    pub imu_lever_arm_prior_sigma_m: f64,
+    /// Prior sigma of the camera-IMU rotation around its closed-form value, rad.
+    pub imu_rotation_prior_sigma_rad: f64,
+    /// Levenberg-Marquardt iteration limit per solve.
+    pub max_iterations: usize,
+}
+
+impl Default for FusionConfig {
+    fn default() -> Self {
+        Self {
+            use_imu: true,
+            use_robot: true,
+            group_size: 5,
+            min_overlap: 0.3,
+            registration_point_sigma_m: 3e-3,
+            registration_kernel_sigmas: 3.0,
+            outlier_chi2_ratio: 30.0,
+            loop_closures: true,
+            loop_max_distance_m: 0.015,
+            loop_max_angle_deg: 15.0,
+            loop_min_frame_gap: 10,
+            loop_max_per_frame: 2,
+            robot_translation_sigma_m: 5e-4,
+            robot_rotation_sigma_rad: 2e-3,
+            max_joint_clock_offset_s: 3.0,
+            max_imu_time_offset_s: 0.2,
+            refine_clock_offset: true,
+            calibration_step_frames: 5,
+            gravity_mps2: 9.81,
+            accel_bias_prior_sigma_mps2: 0.3,
+            gyro_bias_prior_sigma_radps: 0.03,
+            imu_lever_arm_prior_sigma_m: 0.02,
+            imu_rotation_prior_sigma_rad: 0.05,
+            max_iterations: 50,
+        }
+    }
+}
+
+impl FusionConfig {
+    /// Checks ranges; errors name the field.
+    pub fn validate(&self) -> Result<(), crate::FusionError> {
+        let positive = [
+            ("min_overlap", self.min_overlap, true),
+            (
+                "registration_point_sigma_m",
+                self.registration_point_sigma_m,
+                false,
+            ),
+            (
+                "registration_kernel_sigmas",
+                self.registration_kernel_sigmas,
+                false,
+            ),
+            ("outlier_chi2_ratio", self.outlier_chi2_ratio, false),
+            (
+                "robot_translation_sigma_m",
+                self.robot_translation_sigma_m,
+                false,
+            ),
+            (
+                "robot_rotation_sigma_rad",
+                self.robot_rotation_sigma_rad,
+                false,
+            ),
+            (
+                "max_joint_clock_offset_s",
+                self.max_joint_clock_offset_s,
+                false,
+            ),
+            ("max_imu_time_offset_s", self.max_imu_time_offset_s, false),
+            ("gravity_mps2", self.gravity_mps2, false),
+            (
+                "accel_bias_prior_sigma_mps2",
+                self.accel_bias_prior_sigma_mps2,
+                false,
+            ),
+            (
+                "gyro_bias_prior_sigma_radps",
+                self.gyro_bias_prior_sigma_radps,
+                false,
+            ),
+            (
+                "imu_lever_arm_prior_sigma_m",
+                self.imu_lever_arm_prior_sigma_m,
+                false,
+            ),
+            (
+                "imu_rotation_prior_sigma_rad",
+                self.imu_rotation_prior_sigma_rad,
+                false,
+            ),
+        ];
+        for (name, v, zero_ok) in positive {
+            if !v.is_finite() || v < 0.0 || (!zero_ok && v == 0.0) {
+                return Err(crate::FusionError::BadConfig(format!("{name} = {v}")));
+            }
+        }
+        if self.group_size == 0 || self.calibration_step_frames == 0 || self.max_iterations == 0 {
+            return Err(crate::FusionError::BadConfig(
+                "group_size, calibration_step_frames and max_iterations must be at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+}

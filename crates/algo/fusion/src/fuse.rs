@@ -1,0 +1,250 @@
+//! The whole fusion stage in one call, reading like the block diagram:
+//! consecutive registration → registration-only trajectory → closed-form
+//! calibration (time offsets, hand-eye, camera-IMU rotation, gravity) →
+//! initial poses from the arm (or the registration chain) → group and
+//! loop-closure registration from those guesses → robust pose graph.
+
+use crate::FusionError;
+use crate::calibrate;
+use crate::config::FusionConfig;
+use crate::edges::{
+    RegistrationEdge, consecutive_pairs, group_pairs, loop_closure_pairs, register_pairs,
+};
+use crate::graph::{GraphSetup, ImuSetup, RobotSetup, solve_graph};
+use crate::joint_track::{JointMeasurement, JointTrack};
+use crate::result::{Calibration, FusionResult};
+use f2e_geom::{Se3, So3};
+use f2e_imu::{
+    ImuMeasurement, PreintegrationParams, angular_speed_from_gyro, angular_speed_from_rotations,
+};
+use f2e_register::{PreparedCloud, RegistrationConfig};
+use f2e_robot::RobotModel;
+use std::sync::Arc;
+
+/// The plain inputs of [`fuse`].
+#[derive(Clone, Copy, Debug)]
+pub struct FusionInput<'a> {
+    /// Frame timestamps, ns, strictly increasing.
+    pub frame_timestamps_ns: &'a [i64],
+    /// One prepared cloud per frame, in the camera frame.
+    pub clouds: &'a [PreparedCloud],
+    /// IMU samples (device frame, specific force), may be empty.
+    pub imu: &'a [ImuMeasurement],
+    /// The arm's joint log (its own clock) and model, if the arm held the phone.
+    pub joints: Option<(&'a [JointMeasurement], RobotModel)>,
+}
+
+/// Estimates the trajectory and calibration of one recording.
+pub fn fuse(
+    input: &FusionInput<'_>,
+    registration: &RegistrationConfig,
+    config: &FusionConfig,
+) -> Result<FusionResult, FusionError> {
+    config.validate()?;
+    validate_input(input)?;
+    let times = input.frame_timestamps_ns;
+    let n = times.len();
+    let mut warnings = Vec::new();
+    let mut calibration = Calibration::default();
+
+    // 1. Consecutive registration and the registration-only chain.
+    let (mut edges, mut failed) = register_pairs(
+        input.clouds,
+        &consecutive_pairs(n),
+        |_, _| Some(Se3::identity()),
+        registration,
+        config,
+    )?;
+    let chain = chain_from_consecutive(n, &edges, &mut warnings);
+
+    // 2. The IMU onto the frames' clock.
+    let use_imu = config.use_imu && input.imu.len() >= 4;
+    let mut imu_samples: Vec<ImuMeasurement> = Vec::new();
+    if use_imu {
+        imu_samples = input.imu.to_vec();
+        match calibrate::imu_time_offset(input.imu, times, &chain, config.max_imu_time_offset_s) {
+            Some(off) => {
+                for s in &mut imu_samples {
+                    s.timestamp_ns += off.offset_ns;
+                }
+                calibration.imu_time_offset_ns = Some(-off.offset_ns);
+                calibration.imu_time_offset_correlation = Some(off.correlation);
+            }
+            None => warnings.push("IMU time offset not estimated (assumed 0)".into()),
+        }
+    }
+
+    // 3. The arm: clock offset, hand-eye, initial poses in the base frame.
+    let mut robot_setup = None;
+    let mut initial = chain.clone();
+    if let (true, Some((joints, model))) = (config.use_robot, input.joints) {
+        match calibrate_robot(joints, model, times, &chain, &imu_samples, use_imu, config) {
+            Some((setup, off)) => {
+                initial = times
+                    .iter()
+                    .map(|t| {
+                        setup
+                            .track
+                            .base_from_flange(setup.track.relative_s(t + setup.clock_offset_ns))
+                            * setup.flange_from_camera
+                    })
+                    .collect();
+                calibration.joints_clock_offset_ns = Some(setup.clock_offset_ns);
+                calibration.joints_clock_offset_correlation = Some(off.correlation);
+                calibration.flange_from_camera = Some(setup.flange_from_camera);
+                robot_setup = Some(setup);
+            }
+            None => warnings.push("robot calibration failed: the joint log is not used".into()),
+        }
+    }
+
+    // 4. Camera-IMU rotation and gravity.
+    let mut imu_setup = None;
+    if use_imu {
+        let params = PreintegrationParams::z_up(config.gravity_mps2);
+        match calibrate::imu_from_camera_rotation(
+            &imu_samples,
+            times,
+            &chain,
+            config.calibration_step_frames.min(3),
+            &params,
+        ) {
+            Some(rot) => {
+                match calibrate::gravity_in_world(
+                    &imu_samples,
+                    times,
+                    &initial,
+                    &rot,
+                    config.gravity_mps2,
+                ) {
+                    Some(g) => {
+                        calibration.gravity_in_world_mps2 = Some(g);
+                        imu_setup = Some(ImuSetup {
+                            samples: imu_samples,
+                            imu_from_camera: Se3::from_rotation(rot),
+                            gravity_in_world: g,
+                        });
+                    }
+                    None => warnings.push("gravity not estimated: IMU not used".into()),
+                }
+            }
+            None => warnings.push("camera-IMU rotation not estimated: IMU not used".into()),
+        }
+    }
+    // 5. Group pairs (full smoothing) and loop closures, guessed from the
+    //    initial poses so that global registration is only a fallback.
+    let mut pairs = group_pairs(n, config.group_size);
+    if config.loop_closures && robot_setup.is_none() {
+        pairs.extend(loop_closure_pairs(&initial, config));
+    }
+    let guess = |i: usize, j: usize| Some(initial[i].inverse() * initial[j]);
+    let (more, more_failed) = register_pairs(input.clouds, &pairs, guess, registration, config)?;
+    edges.extend(more);
+    failed += more_failed;
+    if robot_setup.is_none() && imu_setup.is_none() {
+        // Registration alone must link every frame to an earlier one.
+        if let Some(j) = (1..n).find(|&j| !edges.iter().any(|e| e.j == j || (e.i == j && e.j < j)))
+        {
+            return Err(FusionError::Disconnected(j - 1, j));
+        }
+    }
+
+    // 6. The graph.
+    let setup = GraphSetup {
+        frame_timestamps_ns: times.to_vec(),
+        initial_world_from_camera: initial,
+        imu: imu_setup,
+        robot: robot_setup,
+        calibration,
+    };
+    let mut result = solve_graph(&setup, &edges, config)?;
+    result.edges.failed_registrations = failed;
+    warnings.append(&mut result.warnings);
+    result.warnings = warnings;
+    Ok(result)
+}
+
+fn validate_input(input: &FusionInput<'_>) -> Result<(), FusionError> {
+    let n = input.frame_timestamps_ns.len();
+    if n < 2 {
+        return Err(FusionError::BadInput(format!(
+            "{n} frames; need at least 2"
+        )));
+    }
+    if input.clouds.len() != n {
+        return Err(FusionError::BadInput(format!(
+            "{n} timestamps but {} clouds",
+            input.clouds.len()
+        )));
+    }
+    if input.frame_timestamps_ns.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(FusionError::BadInput(
+            "frame timestamps are not strictly increasing".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// `world_from_camera` by chaining consecutive edges (identity where one is
+/// missing, with a warning).
+fn chain_from_consecutive(
+    n: usize,
+    edges: &[RegistrationEdge],
+    warnings: &mut Vec<String>,
+) -> Vec<Se3> {
+    let mut out = vec![Se3::identity(); n];
+    for j in 1..n {
+        let step = edges
+            .iter()
+            .find(|e| e.i == j - 1 && e.j == j)
+            .map(|e| e.camera_i_from_camera_j);
+        if step.is_none() {
+            warnings.push(format!("frames {} and {j} did not register", j - 1));
+        }
+        out[j] = out[j - 1] * step.unwrap_or_else(Se3::identity);
+    }
+    out
+}
+
+fn calibrate_robot(
+    joints: &[JointMeasurement],
+    model: RobotModel,
+    times: &[i64],
+    chain: &[Se3],
+    imu_on_frame_clock: &[ImuMeasurement],
+    use_imu: bool,
+    config: &FusionConfig,
+) -> Option<(RobotSetup, calibrate::OffsetEstimate)> {
+    let track = Arc::new(JointTrack::new(model, joints)?);
+    let joint_times: Vec<i64> = joints.iter().map(|j| j.timestamp_ns).collect();
+    let reference = if use_imu {
+        angular_speed_from_gyro(imu_on_frame_clock)
+    } else {
+        let rot: Vec<(i64, So3)> = times
+            .iter()
+            .zip(chain)
+            .map(|(t, p)| (*t, p.rotation))
+            .collect();
+        angular_speed_from_rotations(&rot).ok()?
+    };
+    let off = calibrate::joint_clock_offset(
+        &track,
+        &joint_times,
+        times[0],
+        &reference,
+        config.max_joint_clock_offset_s,
+    )?;
+    let flanges: Vec<Se3> = times
+        .iter()
+        .map(|t| track.base_from_flange(track.relative_s(t + off.offset_ns)))
+        .collect();
+    let x = calibrate::hand_eye(&flanges, chain, config.calibration_step_frames)?;
+    Some((
+        RobotSetup {
+            track,
+            flange_from_camera: x,
+            clock_offset_ns: off.offset_ns,
+        },
+        off,
+    ))
+}

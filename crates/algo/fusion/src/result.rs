@@ -1,0 +1,70 @@
+//! What the fusion stage returns: poses, calibration, edge statistics, report.
+
+use crate::edges::RegistrationEdge;
+use f2e_geom::{Se3, Vec3};
+use f2e_solver::SolveReport;
+use serde::{Deserialize, Serialize};
+
+/// Everything estimated besides the poses. `None` where the source was absent.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Hand-eye `flange_from_camera` (robot scans).
+    pub flange_from_camera: Option<Se3>,
+    /// `world_from_base` (robot scans; the world is the base frame, so identity).
+    pub world_from_base: Option<Se3>,
+    /// `imu_from_camera` (scans with IMU).
+    pub imu_from_camera: Option<Se3>,
+    /// IMU clock minus frame clock: an IMU sample stamped `t` happened at frame
+    /// time `t − imu_time_offset_ns`, ns.
+    pub imu_time_offset_ns: Option<i64>,
+    /// Correlation of the gyro and registration angular speeds at the offset.
+    pub imu_time_offset_correlation: Option<f64>,
+    /// Joint-log clock minus frame clock (`t_joints = t_frame + offset`), ns.
+    pub joints_clock_offset_ns: Option<i64>,
+    /// Correlation of the arm and reference angular speeds at the offset.
+    pub joints_clock_offset_correlation: Option<f64>,
+    /// Accelerometer bias, m/s².
+    pub accel_bias_mps2: Option<Vec3>,
+    /// Gyroscope bias, rad/s.
+    pub gyro_bias_radps: Option<Vec3>,
+    /// Gravity in the world frame, m/s².
+    pub gravity_in_world_mps2: Option<Vec3>,
+}
+
+/// Counts of the graph's edges.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EdgeStats {
+    /// Registration edges between consecutive frames.
+    pub consecutive: usize,
+    /// Registration edges inside groups.
+    pub group: usize,
+    /// Loop-closure registration edges.
+    pub loop_closure: usize,
+    /// Pairs whose registration failed or overlapped too little.
+    pub failed_registrations: usize,
+    /// Registration edges dropped as outliers after the robust solve.
+    pub rejected_outliers: usize,
+    /// IMU edges.
+    pub imu: usize,
+    /// Robot pose factors.
+    pub robot: usize,
+}
+
+/// The fused trajectory.
+#[derive(Clone, Debug)]
+pub struct FusionResult {
+    /// `world_from_camera` per frame, in input order.
+    pub world_from_camera: Vec<Se3>,
+    /// IMU velocity in the world per frame, m/s (with IMU).
+    pub velocities_mps: Option<Vec<Vec3>>,
+    /// Estimated calibration.
+    pub calibration: Calibration,
+    /// The final solve.
+    pub report: SolveReport,
+    /// Edge counts.
+    pub edges: EdgeStats,
+    /// The registration edges used (after outlier rejection).
+    pub registration_edges: Vec<RegistrationEdge>,
+    /// Partial failures worth telling the user about.
+    pub warnings: Vec<String>,
+}

@@ -1,0 +1,212 @@
+//! End-to-end checks on simulated recordings: trajectory accuracy against the
+//! ground truth (ATE after Umeyama alignment) and recovered calibration.
+//! The full ablation table over seeds is the ignored `ablation_table` test:
+//! `cargo test -p f2e_fusion --release --test sim -- --ignored --nocapture`.
+#![allow(clippy::unwrap_used)]
+
+use f2e_fusion::{FusionConfig, FusionInput, FusionResult, JointMeasurement, fuse};
+use f2e_geom::Se3;
+use f2e_imu::ImuMeasurement;
+use f2e_io::Capture;
+use f2e_register::{
+    DepthToCloudConfig, PreparedCloud, RegistrationConfig, depth_to_cloud, prepare,
+};
+use f2e_robot::RobotModel;
+use f2e_sim::{GroundTruthData, SimConfig, simulate_in_memory};
+
+struct Run {
+    result: FusionResult,
+    truth: GroundTruthData,
+    ate_m: f64,
+}
+
+fn sim_config(capture: Capture, card: bool, seed: u64, frames: u32) -> SimConfig {
+    let mut cfg = match capture {
+        Capture::Robot => SimConfig::robot_default(seed),
+        Capture::Hand => SimConfig::hand_default(seed),
+    };
+    cfg.frames = frames;
+    cfg.feature_card = card;
+    cfg.camera.width = 320;
+    cfg.camera.height = 240;
+    cfg.imu.time_offset_ns = 25_000_000;
+    cfg
+}
+
+fn clouds(rec: &f2e_io::Recording, reg: &RegistrationConfig) -> Vec<PreparedCloud> {
+    use rayon::prelude::*;
+    rec.frames
+        .par_iter()
+        .map(|f| {
+            let c = depth_to_cloud(
+                &f.depth.depth_m,
+                f.depth.width,
+                f.depth.height,
+                &f.camera,
+                None,
+                &DepthToCloudConfig::default(),
+            )
+            .unwrap();
+            prepare(c, reg).unwrap()
+        })
+        .collect()
+}
+
+fn run_on(
+    rec: &f2e_io::Recording,
+    truth: GroundTruthData,
+    prepared: &[PreparedCloud],
+    fusion: &FusionConfig,
+) -> Run {
+    let reg = RegistrationConfig::default();
+    let times: Vec<i64> = rec.frames.iter().map(|f| f.timestamp_ns).collect();
+    let imu: Vec<ImuMeasurement> = rec
+        .imu
+        .iter()
+        .map(|s| ImuMeasurement::new(s.timestamp_ns, s.accel_mps2, s.gyro_radps))
+        .collect();
+    let joints: Option<Vec<JointMeasurement>> = rec.joints.as_ref().map(|js| {
+        js.iter()
+            .map(|j| JointMeasurement {
+                timestamp_ns: j.timestamp_ns,
+                joints_rad: j.joints_rad,
+            })
+            .collect()
+    });
+    let input = FusionInput {
+        frame_timestamps_ns: &times,
+        clouds: prepared,
+        imu: &imu,
+        joints: joints.as_deref().map(|j| (j, RobotModel::Ned)),
+    };
+    let result = fuse(&input, &reg, fusion).unwrap();
+    let gt: Vec<Se3> = truth.world_from_camera.iter().map(|(_, p)| *p).collect();
+    let (errors, _) = f2e_eval::ate(&result.world_from_camera, &gt).unwrap();
+    let ate_m = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
+    Run {
+        result,
+        truth,
+        ate_m,
+    }
+}
+
+fn sources(imu: bool, robot: bool) -> FusionConfig {
+    FusionConfig {
+        use_imu: imu,
+        use_robot: robot,
+        ..FusionConfig::default()
+    }
+}
+
+#[test]
+#[ignore = "slow (minutes on 2 shared cores); run with --ignored"]
+fn robot_scan_fuses_and_calibrates() {
+    let (rec, truth) = simulate_in_memory(&sim_config(Capture::Robot, false, 3, 40)).unwrap();
+    let prepared = clouds(&rec, &RegistrationConfig::default());
+    let vision = run_on(&rec, truth.clone(), &prepared, &sources(false, false));
+    let all = run_on(&rec, truth, &prepared, &sources(true, true));
+    eprintln!(
+        "robot: vision ATE {:.4} mm, all {:.4} mm",
+        vision.ate_m * 1e3,
+        all.ate_m * 1e3
+    );
+    eprintln!("{:#?}", all.result.calibration);
+    let c = &all.result.calibration;
+    let x_true = all.truth.flange_from_camera.unwrap();
+    let x = c.flange_from_camera.unwrap();
+    let dx = x_true.inverse() * x;
+    eprintln!(
+        "hand-eye error {:.3} deg {:.3} mm",
+        dx.rotation.angle().to_degrees(),
+        dx.translation.norm() * 1e3
+    );
+    let y = c.imu_from_camera.unwrap();
+    let dy = all.truth.imu_from_camera.rotation.inverse() * y.rotation;
+    eprintln!(
+        "camera-imu rotation error {:.3} deg",
+        dy.angle().to_degrees()
+    );
+    let clock_true = all.truth.truth["joints_clock_offset_ns"].as_i64().unwrap();
+    let imu_true = all.truth.truth["imu_time_offset_ns"].as_i64().unwrap();
+    eprintln!(
+        "clock offset error {:.3} ms, imu offset error {:.3} ms",
+        (c.joints_clock_offset_ns.unwrap() - clock_true) as f64 * 1e-6,
+        (c.imu_time_offset_ns.unwrap() - imu_true) as f64 * 1e-6
+    );
+    assert!(all.result.edges.robot > 30);
+    assert!(all.ate_m < 1e-3, "ATE {} m", all.ate_m);
+    assert!(dx.rotation.angle().to_degrees() < 1.0 && dx.translation.norm() < 3e-3);
+    assert!(((c.joints_clock_offset_ns.unwrap() - clock_true) as f64).abs() < 10e6);
+}
+
+#[test]
+#[ignore = "slow (minutes on 2 shared cores); run with --ignored"]
+fn hand_scan_fuses_with_imu() {
+    let (rec, truth) = simulate_in_memory(&sim_config(Capture::Hand, false, 5, 40)).unwrap();
+    let prepared = clouds(&rec, &RegistrationConfig::default());
+    let vision = run_on(&rec, truth.clone(), &prepared, &sources(false, false));
+    let imu = run_on(&rec, truth, &prepared, &sources(true, false));
+    eprintln!(
+        "hand: vision ATE {:.4} mm, vision+imu {:.4} mm",
+        vision.ate_m * 1e3,
+        imu.ate_m * 1e3
+    );
+    eprintln!("{:?}", imu.result.edges);
+    let dy = imu.truth.imu_from_camera.rotation.inverse()
+        * imu.result.calibration.imu_from_camera.unwrap().rotation;
+    eprintln!(
+        "camera-imu rotation error {:.3} deg",
+        dy.angle().to_degrees()
+    );
+    assert!(imu.result.edges.imu > 30);
+    assert!(imu.ate_m < 2e-3, "ATE {} m", imu.ate_m);
+    assert!(dy.angle().to_degrees() < 1.0);
+}
+
+/// Prints the ablation table (ATE RMSE, mm) over seeds for the four capture kinds.
+#[test]
+#[ignore = "slow: the measurement behind the closing note"]
+fn ablation_table() {
+    let seeds: Vec<u64> = std::env::var("F2E_SEEDS")
+        .ok()
+        .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
+        .unwrap_or_else(|| vec![1, 2, 3]);
+    let frames: u32 = std::env::var("F2E_FRAMES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(100);
+    println!("| capture | seed | vision | vision+IMU | vision+robot | all |");
+    println!("|---|---|---|---|---|---|");
+    for (capture, card) in [
+        (Capture::Robot, false),
+        (Capture::Robot, true),
+        (Capture::Hand, false),
+        (Capture::Hand, true),
+    ] {
+        for &seed in &seeds {
+            let (rec, truth) =
+                simulate_in_memory(&sim_config(capture, card, seed, frames)).unwrap();
+            let prepared = clouds(&rec, &RegistrationConfig::default());
+            let mut row = Vec::new();
+            for (imu, robot) in [(false, false), (true, false), (false, true), (true, true)] {
+                if robot && capture == Capture::Hand {
+                    row.push("-".to_string());
+                    continue;
+                }
+                let t = std::time::Instant::now();
+                let r = run_on(&rec, truth.clone(), &prepared, &sources(imu, robot));
+                row.push(format!(
+                    "{:.3} ({:.1}s)",
+                    r.ate_m * 1e3,
+                    t.elapsed().as_secs_f64()
+                ));
+            }
+            println!(
+                "| {:?}{} | {seed} | {} |",
+                capture,
+                if card { "+card" } else { "" },
+                row.join(" | ")
+            );
+        }
+    }
+}
