@@ -14,6 +14,20 @@ fn look_at(eye: Vec3, target: Vec3, up: Vec3) -> Se3 {
     Se3::new(So3::from_matrix_orthonormalized(&m), eye)
 }
 
+/// A polynomial fit of Google's Turbo colour map.
+fn turbo(t: f64) -> [u8; 3] {
+    let r = 0.13572138
+        + t * (4.6153926
+            + t * (-42.66032258 + t * (132.13108234 + t * (-152.94239396 + t * 59.28637943))));
+    let g = 0.09140261
+        + t * (2.19418839
+            + t * (4.84296658 + t * (-14.18503333 + t * (4.27729857 + t * 2.82956604))));
+    let b = 0.1066733
+        + t * (12.64194608
+            + t * (-60.58204836 + t * (110.36276771 + t * (-89.90310912 + t * 27.34824973))));
+    [r, g, b].map(|c| (c.clamp(0.0, 1.0) * 255.0) as u8)
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let out = std::path::PathBuf::from(args.get(1).map(String::as_str).unwrap_or("docs/sim"));
@@ -29,7 +43,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         t0.elapsed().as_secs_f64()
     );
     let lm = scene.landmarks;
-    let eye = lm.ear_center + lm.ear_outward * 0.23 + lm.ear_forward * 0.06;
+    let eye = lm.ear_center + lm.ear_outward * 0.19 + lm.ear_forward * 0.11 + lm.ear_up * 0.02;
     let world_from_camera = look_at(eye, lm.ear_center, lm.ear_up);
     let camera = PinholeCamera::new(437.0, 437.0, 320.0, 240.0, 640, 480)?;
     let t1 = std::time::Instant::now();
@@ -46,20 +60,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let rgb = f2e_sim::color_render::render_rgb(&scene, &rays, &world_from_camera, 2.0, &mut rng);
     eprintln!("frame total {:.3}s", t1.elapsed().as_secs_f64());
-    let valid: Vec<f32> = depth.iter().copied().filter(|d| d.is_finite()).collect();
-    let lo = valid.iter().copied().fold(f32::INFINITY, f32::min);
-    let hi = valid.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let mut valid: Vec<f32> = depth.iter().copied().filter(|d| d.is_finite()).collect();
+    valid.sort_by(f32::total_cmp);
+    let lo = valid.get(valid.len() / 100).copied().unwrap_or(0.0);
+    let hi = valid.get(valid.len() * 99 / 100).copied().unwrap_or(1.0);
     let mut img = image::RgbImage::new(640, 480);
     for (i, px) in img.pixels_mut().enumerate() {
         let d = depth[i];
         *px = if d.is_finite() {
-            let t = ((d - lo) / (hi - lo).max(1e-6)).clamp(0.0, 1.0);
-            // A simple perceptual-ish ramp: near = yellow, far = dark blue.
-            image::Rgb([
-                (255.0 * (1.0 - t).powf(0.8)) as u8,
-                (230.0 * (1.0 - t * 0.8)) as u8,
-                (90.0 + 120.0 * t) as u8,
-            ])
+            let t = ((d - lo) / (hi - lo).max(1e-6)).clamp(0.0, 1.0) as f64;
+            image::Rgb(turbo(1.0 - t))
         } else {
             image::Rgb([0, 0, 0])
         };
