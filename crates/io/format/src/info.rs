@@ -89,21 +89,21 @@ pub fn recording_info(dir: &Path) -> Result<RecordingInfo, IoError> {
     };
     let (rec, report) = read_recording_with_report(dir, &options)?;
     let mut warnings = rec.warnings.clone();
-    let frame_t: Vec<f64> = rec
+    // Seconds from a common origin, so that f64 keeps nanosecond precision.
+    let origin = rec
         .frames
-        .iter()
-        .map(|f| f.timestamp_ns as f64 * 1e-9)
-        .collect();
-    let imu_t: Vec<f64> = rec
-        .imu
-        .iter()
-        .map(|s| s.timestamp_ns as f64 * 1e-9)
-        .collect();
+        .first()
+        .map(|f| f.timestamp_ns)
+        .or(rec.imu.first().map(|s| s.timestamp_ns))
+        .unwrap_or(0);
+    let secs = |t: i64| t.saturating_sub(origin) as f64 * 1e-9;
+    let frame_t: Vec<f64> = rec.frames.iter().map(|f| secs(f.timestamp_ns)).collect();
+    let imu_t: Vec<f64> = rec.imu.iter().map(|s| secs(s.timestamp_ns)).collect();
     let joint_t: Vec<f64> = rec
         .joints
         .iter()
         .flatten()
-        .map(|j| j.timestamp_ns as f64 * 1e-9)
+        .map(|j| secs(j.timestamp_ns))
         .collect();
     let span = |t: &[f64]| match (t.first(), t.last()) {
         (Some(a), Some(b)) => b - a,
