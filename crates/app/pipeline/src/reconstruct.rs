@@ -57,7 +57,6 @@ pub fn reconstruct(
     let options = f2e_io::ReadOptions {
         load_images: true,
         max_depth_m: config.read.max_depth_m,
-        ..Default::default()
     };
     let rec = timer.run("read", 0, |_| {
         f2e_io::read_recording(recording_dir, &options)
@@ -161,8 +160,8 @@ pub fn reconstruct(
         Ok(())
     })?;
 
-    let eval = match f2e_io::read_groundtruth(recording_dir)? {
-        Some(gt) => Some(timer.run("eval", 0, |_| {
+    let eval = f2e_io::read_groundtruth(recording_dir)?.map(|gt| {
+        timer.run("eval", 0, |_| {
             evaluate_outputs(
                 &gt,
                 Some(&rec.frames[0].camera),
@@ -171,9 +170,8 @@ pub fn reconstruct(
                 Some(&plug.mesh),
                 &config.earplug,
             )
-        })),
-        None => None,
-    };
+        })
+    });
 
     let summary = ReconstructSummary {
         recording: recording_dir.display().to_string(),

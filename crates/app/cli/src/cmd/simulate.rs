@@ -133,7 +133,7 @@ fn external_scene(args: &SimulateArgs, cfg: &SimConfig) -> anyhow::Result<Option
     };
     let center = Vec3::new(c[0], c[1], c[2]) * scale;
     let outward = Vec3::new(o[0], o[1], o[2]);
-    if !(outward.norm() > 0.0) {
+    if outward.norm().is_nan() || outward.norm() <= 0.0 {
         anyhow::bail!("--ear-outward must be a non-zero direction");
     }
     Ok(Some(Scene::from_mesh(

@@ -29,6 +29,7 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo, hi)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn axes(
     s: &mut String,
     w: f64,
