@@ -251,9 +251,13 @@ mod tests {
             ..Default::default()
         };
         let html = render_html(&data);
+        // Nothing is fetched: no URL but the SVG namespace, no external scripts or images.
+        let without_ns = html.replace("http://www.w3.org/2000/svg", "");
         assert!(html.contains("scan &lt;1&gt;"));
         assert!(
-            !html.contains("http://") && !html.contains("https://") && !html.contains("src=\"")
+            !without_ns.contains("http://")
+                && !without_ns.contains("https://")
+                && !html.contains("src=\"")
         );
         assert!(html.contains("f2e-meshes") && html.contains("<svg"));
     }

@@ -111,10 +111,12 @@ fn serve(a: ServeArgs) -> anyhow::Result<()> {
     };
     f2e_capture::serve_blocking(options, |server| {
         println!("listening: http://{}/", server.addr);
-        println!("token: {}", server.token);
+        // Scans a crash cut off are listed before the token line, which
+        // front ends (and the tests) read as "the server is ready".
         for r in &server.recovered {
             println!("incomplete: {}", r.display());
         }
+        println!("token: {}", server.token);
         use std::io::Write;
         let _ = std::io::stdout().flush();
     })?;
