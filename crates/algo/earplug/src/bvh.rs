@@ -497,24 +497,8 @@ mod tests {
     #[test]
     fn sign_is_exact_at_vertices_and_edges() {
         // A cube's corners and edges are where face normals alone get the sign wrong.
-        let v: Vec<Vec3> = (0..8)
-            .map(|i| Vec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
-            .collect();
-        let t = vec![
-            [0, 2, 1],
-            [1, 2, 3],
-            [4, 5, 6],
-            [5, 7, 6],
-            [0, 1, 4],
-            [1, 5, 4],
-            [2, 6, 3],
-            [3, 6, 7],
-            [0, 4, 2],
-            [2, 4, 6],
-            [1, 3, 5],
-            [3, 7, 5],
-        ];
-        let bvh = TriangleBvh::new(&TriangleMesh::new(v, t));
+        let cube = f2e_geom::testing::box_mesh(Vec3::zeros(), Vec3::repeat(1.0));
+        let bvh = TriangleBvh::new(&cube);
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         for _ in 0..2000 {
             let p = Vec3::new(rng.random(), rng.random(), rng.random()) * 3.0 - Vec3::repeat(1.0);

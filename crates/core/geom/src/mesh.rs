@@ -150,26 +150,8 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
-    /// A unit cube with outward triangles.
-    pub(crate) fn cube() -> TriangleMesh {
-        let v: Vec<Vec3> = (0..8)
-            .map(|i| Vec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
-            .collect();
-        let t = vec![
-            [0, 2, 1],
-            [1, 2, 3],
-            [4, 5, 6],
-            [5, 7, 6],
-            [0, 1, 4],
-            [1, 5, 4],
-            [2, 6, 3],
-            [3, 6, 7],
-            [0, 4, 2],
-            [2, 4, 6],
-            [1, 3, 5],
-            [3, 7, 5],
-        ];
-        TriangleMesh::new(v, t)
+    fn cube() -> TriangleMesh {
+        crate::testing::box_mesh(Vec3::zeros(), Vec3::repeat(1.0))
     }
 
     #[test]

@@ -3,6 +3,8 @@
 //! Every analytic Jacobian in the workspace is checked with
 //! [`assert_jacobian_numeric`] in its own test module.
 
+use crate::mesh::TriangleMesh;
+use crate::types::Vec3;
 use nalgebra::{DMatrix, DVector};
 
 /// Central-difference Jacobian of `f` at `x` with step `eps`.
@@ -41,4 +43,33 @@ pub fn assert_jacobian_numeric(
         err <= tol * scale,
         "analytic Jacobian differs from numeric by {err:.3e} (tol {tol:.1e}, scale {scale:.3e})\nanalytic: {analytic:.6}\nnumeric: {numeric:.6}"
     );
+}
+
+/// A closed axis-aligned box from `lo` to `hi` with outward (counter-clockwise)
+/// triangles: the test fixture for mesh checks, volumes and signed distances.
+pub fn box_mesh(lo: Vec3, hi: Vec3) -> TriangleMesh {
+    let v: Vec<Vec3> = (0..8)
+        .map(|i| {
+            Vec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+        .collect();
+    let t = vec![
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
+    ];
+    TriangleMesh::new(v, t)
 }
