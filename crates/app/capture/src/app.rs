@@ -10,6 +10,7 @@ use std::time::Instant;
 use socketioxide::SocketIo;
 use socketioxide::socket::Sid;
 
+use crate::depth_layout::{ScanDepth, ScanMeta};
 use crate::preview::DepthPreview;
 use crate::protocol::CaptureConfig;
 use crate::storage::ScanWriter;
@@ -104,8 +105,10 @@ pub struct ActiveScan {
     pub writer: Mutex<Option<ScanWriter>>,
     /// One permit per frame in flight (back-pressure).
     pub permits: Arc<tokio::sync::Semaphore>,
-    /// The final `meta.json` text.
-    pub final_meta: String,
+    /// The scan's `meta.json` (final text, provisional state).
+    pub meta: Mutex<ScanMeta>,
+    /// The scan's depth layout (declared, or fixed by its first frame).
+    pub depth: Mutex<ScanDepth>,
     /// Whether an IMU or joints block is being written (they must be sequential).
     pub append_busy: AtomicBool,
     /// Frames stored.

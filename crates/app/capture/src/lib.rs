@@ -11,6 +11,7 @@
 //! | [`server`] | [`start`]: bind, recover cut-off scans, serve web + Socket.IO |
 //! | [`phone`] | the Socket.IO handlers: pairing, scan start/stop, frames, IMU, joints |
 //! | [`protocol`] | message types, limits ([`CaptureConfig`]) and their checks |
+//! | [`depth_layout`] | one depth encoding and size per scan, declared in its `meta.json` |
 //! | [`scan_name`] | safe folder names `{label}_{side}_{capture}[_F]`, never overwriting |
 //! | [`storage`] | [`ScanWriter`]: frame-by-frame, fsynced, crash-tolerant writing |
 //! | [`web`] | the operator page and its JSON API (loopback only) |
@@ -25,6 +26,7 @@
 #![deny(missing_docs)]
 
 pub mod app;
+pub mod depth_layout;
 pub mod error;
 pub mod phone;
 pub mod preview;

@@ -7,20 +7,21 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use bytes::Bytes;
-use serde_json::{Value, json};
+use serde_json::json;
 use socketioxide::extract::{AckSender, SocketRef, State, TryData};
 use socketioxide::handler::ConnectHandler;
 use socketioxide::socket::DisconnectReason;
 
 use crate::CaptureError;
 use crate::app::{ActiveScan, App, Session, lock};
+use crate::depth_layout::{DeclaredDepth, ScanDepth, ScanMeta};
 use crate::preview::DepthPreview;
 use crate::protocol::{
     FrameHeader, ImuHeader, JointsHeader, PROTOCOL_VERSION, ScanStart, check_frame, check_imu,
     check_joint_text, check_meta, default_meta,
 };
 use crate::scan_name::ScanName;
-use crate::storage::{ScanWriter, pretty};
+use crate::storage::ScanWriter;
 use crate::token::token_matches;
 
 /// The pairing payload (`auth` of the Socket.IO connection).
@@ -177,7 +178,13 @@ async fn begin_scan(
     } else {
         meta
     };
-    let final_meta = meta_text.unwrap_or_else(|| pretty(&Value::Object(meta.clone())));
+    let declared = DeclaredDepth::from_meta(&meta)?;
+    let scan_meta = ScanMeta {
+        map: meta,
+        text: meta_text,
+        provisional_stale: false,
+    };
+    let meta = scan_meta.map.clone();
     let data_dir = app.data_dir.clone();
     let writer = tokio::task::spawn_blocking(move || -> Result<ScanWriter, CaptureError> {
         let dir = name.free_folder(&data_dir)?;
@@ -199,7 +206,11 @@ async fn begin_scan(
             .map_or('H', |c| c.to_ascii_uppercase()),
         writer: Mutex::new(Some(writer)),
         permits: Arc::new(tokio::sync::Semaphore::new(app.config.max_unacked_frames)),
-        final_meta,
+        meta: Mutex::new(scan_meta),
+        depth: Mutex::new(ScanDepth {
+            declared,
+            layout: None,
+        }),
         append_busy: AtomicBool::new(false),
         frames: AtomicU64::new(0),
         imu_rows: AtomicU64::new(0),
@@ -227,6 +238,28 @@ async fn begin_scan(
         session.scan = Some(scan.clone());
     }
     Ok(scan)
+}
+
+/// Checks a frame's depth layout against its scan's; the scan's first frame
+/// fixes the layout (where `meta.json` did not) and brings the metadata in
+/// line with it.
+fn fix_depth_layout(
+    scan: &ActiveScan,
+    h: &FrameHeader,
+    jpeg: &[u8],
+    depth_len: usize,
+) -> Result<(), CaptureError> {
+    let mut depth = lock(&scan.depth);
+    if depth.accept(h.n, h.depth)? {
+        let declared = depth.declared;
+        lock(&scan.meta).first_frame(
+            &declared,
+            &h.depth,
+            depth_len,
+            crate::replay::jpeg_size(jpeg),
+        );
+    }
+    Ok(())
 }
 
 fn no_scan() -> CaptureError {
@@ -257,7 +290,9 @@ async fn on_frame(
         let _ = ack.send(&json!({"ok": false, "error": "busy: too many unacknowledged frames", "retry": true, "n": h.n}));
         return;
     };
-    if let Err(e) = check_frame(&h, &jpeg, &depth, &intrinsics, &app.config) {
+    if let Err(e) = check_frame(&h, &jpeg, &depth, &intrinsics, &app.config)
+        .and_then(|()| fix_depth_layout(&scan, &h, &jpeg, depth.len()))
+    {
         scan.errors.fetch_add(1, Ordering::Relaxed);
         return fail(&s, ack, &app, "frame", &e);
     }
@@ -268,6 +303,14 @@ async fn on_frame(
         let time = h.timestamp_ns.ns().to_le_bytes();
         let mut guard = lock(&scan2.writer);
         let w = guard.as_mut().ok_or_else(no_scan)?;
+        {
+            // The first frame fixed the layout: say so before storing frames.
+            let mut meta = lock(&scan2.meta);
+            if meta.provisional_stale {
+                w.rewrite_provisional_meta(&meta.map)?;
+                meta.provisional_stale = false;
+            }
+        }
         w.write_frame_files(n, &jpeg, &depth2, &intrinsics, &time)?;
         *lock(&scan2.preview) = Some(DepthPreview {
             n,
@@ -409,7 +452,8 @@ pub async fn end_scan(
         }
         let writer = lock(&scan2.writer).take().ok_or_else(no_scan)?;
         if complete {
-            writer.finish(&scan2.final_meta)
+            let text = lock(&scan2.meta).final_text();
+            writer.finish(&text)
         } else {
             Ok(writer.abandon())
         }

@@ -86,7 +86,7 @@ impl DepthEncoding {
 }
 
 /// The depth map's layout in a `frame` message.
-#[derive(Clone, Copy, Debug, serde::Deserialize, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DepthLayout {
     /// Width, pixels.

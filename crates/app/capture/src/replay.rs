@@ -10,6 +10,8 @@ use std::time::{Duration, Instant};
 use serde_json::{Value, json};
 
 use crate::CaptureError;
+use crate::depth_layout::DeclaredDepth;
+use crate::protocol::DepthEncoding;
 use crate::sio_client::{Arg, Incoming, SioClient};
 use crate::storage::IMU_ROW_BYTES;
 
@@ -84,7 +86,7 @@ struct FrameFiles {
 type RawFrame = (Vec<u8>, Vec<u8>, Vec<u8>, Value);
 
 /// Reads a frame's raw bytes: jpeg, depth, intrinsics, plus the depth layout.
-fn read_frame(dir: &Path, n: u32) -> Result<RawFrame, CaptureError> {
+fn read_frame(dir: &Path, n: u32, declared: &DeclaredDepth) -> Result<RawFrame, CaptureError> {
     let read = |name: String| {
         std::fs::read(dir.join(&name)).map_err(|e| CaptureError::Recording {
             path: dir.join(&name).display().to_string(),
@@ -94,10 +96,11 @@ fn read_frame(dir: &Path, n: u32) -> Result<RawFrame, CaptureError> {
     let jpeg = read(format!("image_{n}.jpeg"))?;
     let depth = read(format!("depth_{n}.data"))?;
     let intrinsics = read(format!("intrinsic_{n}.data"))?;
-    let layout = depth_layout(&jpeg, depth.len()).ok_or_else(|| CaptureError::Recording {
-        path: dir.join(format!("depth_{n}.data")).display().to_string(),
-        message: format!("{} bytes fit no depth size for the JPEG", depth.len()),
-    })?;
+    let layout =
+        depth_layout(&jpeg, depth.len(), declared).ok_or_else(|| CaptureError::Recording {
+            path: dir.join(format!("depth_{n}.data")).display().to_string(),
+            message: format!("{} bytes fit no depth size for the JPEG", depth.len()),
+        })?;
     Ok((jpeg, depth, intrinsics, layout))
 }
 
@@ -121,18 +124,33 @@ pub fn jpeg_size(jpeg: &[u8]) -> Option<(u32, u32)> {
     None
 }
 
-/// Depth layout from the file length and the JPEG size: the JPEG's size
-/// divided by an integer factor, float32 or float16.
-fn depth_layout(jpeg: &[u8], depth_len: usize) -> Option<Value> {
+/// Depth layout from the file length and the JPEG size: what the
+/// recording's `meta.json` declares, the rest inferred (the JPEG's size
+/// divided by an integer factor, float32 or float16).
+fn depth_layout(jpeg: &[u8], depth_len: usize, declared: &DeclaredDepth) -> Option<Value> {
+    let enc_name = |e: DepthEncoding| match e {
+        DepthEncoding::Float32 => "float32",
+        DepthEncoding::Float16 => "float16",
+    };
+    let encodings: Vec<DepthEncoding> = match declared.encoding {
+        Some(e) => vec![e],
+        None => vec![DepthEncoding::Float32, DepthEncoding::Float16],
+    };
+    if let Some((w, h)) = declared.size {
+        let e = encodings
+            .into_iter()
+            .find(|e| w as usize * h as usize * e.bytes_per_pixel() == depth_len)?;
+        return Some(json!({"width": w, "height": h, "encoding": enc_name(e)}));
+    }
     let (w, h) = jpeg_size(jpeg)?;
     for k in 1..=8u32 {
         if w % k != 0 || h % k != 0 {
             continue;
         }
         let px = (w / k) as usize * (h / k) as usize;
-        for (bpp, enc) in [(4, "float32"), (2, "float16")] {
-            if px * bpp == depth_len {
-                return Some(json!({"width": w / k, "height": h / k, "encoding": enc}));
+        for e in &encodings {
+            if px * e.bytes_per_pixel() == depth_len {
+                return Some(json!({"width": w / k, "height": h / k, "encoding": enc_name(*e)}));
             }
         }
     }
@@ -231,6 +249,16 @@ pub fn replay_recording_with_progress(
     let imu = &imu[..imu.len() - imu.len() % IMU_ROW_BYTES];
     let joints = std::fs::read_to_string(dir.join("joints.txt")).ok();
     let meta_json = std::fs::read_to_string(dir.join("meta.json")).ok();
+    let declared = meta_json
+        .as_deref()
+        .and_then(|t| serde_json::from_str::<Value>(t).ok())
+        .and_then(|v| v.as_object().map(DeclaredDepth::from_meta))
+        .transpose()
+        .map_err(|e| CaptureError::Recording {
+            path: dir.join("meta.json").display().to_string(),
+            message: e.to_string(),
+        })?
+        .unwrap_or_default();
 
     let auth = json!({"token": token, "device": "fit2ear replay"});
     let mut client = SioClient::connect(server_url, &auth, timeout)?;
@@ -243,6 +271,7 @@ pub fn replay_recording_with_progress(
         stop_requested: false,
         start_request: None,
         timeout,
+        declared,
     };
     session.wait_for(|s| s.window > 0, Instant::now() + timeout)?;
 
@@ -385,6 +414,8 @@ struct Session<'a> {
     stop_requested: bool,
     start_request: Option<Value>,
     timeout: Duration,
+    /// What the recording's `meta.json` declares about its depth files.
+    declared: DeclaredDepth,
 }
 
 impl Session<'_> {
@@ -513,7 +544,7 @@ impl Session<'_> {
         f: &FrameFiles,
         n_offset: u32,
     ) -> Result<(), CaptureError> {
-        let (jpeg, depth, intrinsics, layout) = read_frame(dir, f.n)?;
+        let (jpeg, depth, intrinsics, layout) = read_frame(dir, f.n, &self.declared)?;
         let bytes = (jpeg.len() + depth.len() + intrinsics.len() + 8) as u64;
         let header = json!({"n": f.n + n_offset, "timestamp_ns": f.timestamp_ns.to_string(), "depth": layout});
         let id = self.client.emit(

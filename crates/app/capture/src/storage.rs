@@ -66,20 +66,31 @@ impl ScanWriter {
                 std::io::Error::other(e.to_string()),
             )
         })?;
-        let mut meta = provisional_meta.clone();
-        meta.insert("incomplete".into(), serde_json::Value::Bool(true));
-        let text = pretty(&serde_json::Value::Object(meta));
-        f2e_io::write_atomic(&dir.join("meta.json"), text.as_bytes()).map_err(io_err)?;
-        if let Some(parent) = dir.parent() {
-            sync_dir(parent)?;
-        }
-        Ok(Self {
+        let mut w = Self {
             dir: dir.to_path_buf(),
             files,
             joints: None,
             counts: ScanCounts::default(),
             written_frames: Default::default(),
-        })
+        };
+        w.rewrite_provisional_meta(provisional_meta)?;
+        if let Some(parent) = dir.parent() {
+            sync_dir(parent)?;
+        }
+        Ok(w)
+    }
+
+    /// Replaces the provisional `meta.json` (atomically): `meta` with
+    /// `"incomplete": true`. The server calls it when the first frame fixes
+    /// the depth layout, before that frame's files are stored.
+    pub fn rewrite_provisional_meta(
+        &mut self,
+        meta: &serde_json::Map<String, serde_json::Value>,
+    ) -> Result<(), CaptureError> {
+        let mut meta = meta.clone();
+        meta.insert("incomplete".into(), serde_json::Value::Bool(true));
+        let text = pretty(&serde_json::Value::Object(meta));
+        f2e_io::write_atomic(&self.dir.join("meta.json"), text.as_bytes()).map_err(io_err)
     }
 
     /// The scan folder.
@@ -260,11 +271,68 @@ pub fn recover_incomplete(data_dir: &Path) -> Result<Vec<PathBuf>, CaptureError>
                 .map_or(0, |i| i as u64 + 1)
                 .min(len)
         })?;
+        declare_depth_of_cut_scan(&dir)?;
         tracing::warn!(dir = %dir.display(), "scan was cut off; kept as incomplete");
         out.push(dir);
     }
     out.sort();
     Ok(out)
+}
+
+/// A scan cut off before its `meta.json` declared the depth layout (written
+/// by an older server, which declared nothing): adds the `depth` keys its
+/// stored files need to read back (see [`crate::depth_layout`]).
+fn declare_depth_of_cut_scan(dir: &Path) -> Result<(), CaptureError> {
+    let meta_path = dir.join("meta.json");
+    let Some(serde_json::Value::Object(mut meta)) = std::fs::read(&meta_path)
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+    else {
+        return Ok(());
+    };
+    let Some((depth_len, jpeg)) = first_frame_files(dir) else {
+        return Ok(());
+    };
+    let jpeg_size = crate::replay::jpeg_size(&jpeg);
+    let Some(layout) = crate::depth_layout::infer_from_files(&meta, depth_len, jpeg_size) else {
+        return Ok(());
+    };
+    crate::depth_layout::declare(&mut meta, &layout);
+    let text = pretty(&serde_json::Value::Object(meta));
+    f2e_io::write_atomic(&meta_path, text.as_bytes()).map_err(io_err)?;
+    tracing::warn!(
+        dir = %dir.display(),
+        "meta.json declared no depth layout; added {}x{} {:?} from the stored files",
+        layout.width,
+        layout.height,
+        layout.encoding
+    );
+    Ok(())
+}
+
+/// The depth file length and JPEG bytes of the lowest-numbered frame that
+/// has both.
+fn first_frame_files(dir: &Path) -> Option<(usize, Vec<u8>)> {
+    let mut ns: Vec<u32> = std::fs::read_dir(dir)
+        .ok()?
+        .flatten()
+        .filter_map(|e| {
+            e.file_name()
+                .to_str()?
+                .strip_prefix("depth_")?
+                .strip_suffix(".data")?
+                .parse()
+                .ok()
+        })
+        .collect();
+    ns.sort_unstable();
+    ns.into_iter().find_map(|n| {
+        let len = std::fs::metadata(dir.join(format!("depth_{n}.data")))
+            .ok()?
+            .len();
+        let jpeg = std::fs::read(dir.join(format!("image_{n}.jpeg"))).ok()?;
+        Some((usize::try_from(len).ok()?, jpeg))
+    })
 }
 
 /// Whether a folder's `meta.json` says `"incomplete": true`.
@@ -360,5 +428,37 @@ mod tests {
             136
         );
         assert!(!dir.join(".depth_3.data.tmp77-1").exists());
+    }
+
+    #[test]
+    fn recovery_declares_the_float16_depth_an_older_server_left_undeclared() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let dir = root.path().join("P_L_H");
+        let mut w = ScanWriter::create(&dir, &serde_json::Map::new()).expect("create");
+        let mut jpeg = std::io::Cursor::new(Vec::new());
+        image::DynamicImage::ImageRgb8(image::RgbImage::new(8, 6))
+            .write_to(&mut jpeg, image::ImageFormat::Jpeg)
+            .expect("jpeg");
+        // 4x3 float16 0.5 m (IEEE half 0x3800), float32 intrinsics on the 8x6 grid.
+        let depth: Vec<u8> = (0..12).flat_map(|_| [0x00, 0x38]).collect();
+        let k: Vec<u8> = [6.0f32, 0.0, 0.0, 0.0, 6.0, 0.0, 4.0, 3.0, 1.0]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
+        w.write_frame_files(0, jpeg.get_ref(), &depth, &k, &1i64.to_le_bytes())
+            .expect("frame");
+        let _ = w.abandon();
+        let read = |d: &Path| f2e_io::read_recording(d, &f2e_io::ReadOptions::default());
+        assert!(
+            read(&dir).map_or(true, |r| r.frames.is_empty()),
+            "an undeclared float16 frame must not read as float32"
+        );
+        recover_incomplete(root.path()).expect("recover");
+        let rec = read(&dir).expect("reads after recovery");
+        assert_eq!(rec.frames.len(), 1);
+        let d = &rec.frames[0].depth;
+        assert_eq!((d.width, d.height), (4, 3));
+        assert!(d.depth_m.iter().all(|z| (z - 0.5).abs() < 1e-6));
+        assert!(rec.meta.incomplete);
     }
 }

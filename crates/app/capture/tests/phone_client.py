@@ -66,6 +66,8 @@ def call(event, *args):
 W, H = 8, 6
 JPEG = open(JPEG_PATH, "rb").read()  # a real 8x6 JPEG written by the Rust test
 INTR = struct.pack("<9f", 430.0, 0, 0, 0, 430.0, 0, 4.0, 3.0, 1.0)
+# A raw simd_float3x3: three columns of four floats (the fourth is padding).
+INTR48 = struct.pack("<12f", 430.0, 0, 0, 0, 0, 430.0, 0, 0, 4.0, 3.0, 1.0, 0)
 
 
 def depth(k):
@@ -122,10 +124,50 @@ check("joints block", r["ok"] is True, str(r))
 r = call("scan_stop", {})
 check("scan_stop", r["ok"] is True and r["frames"] == 5 and r["imu_rows"] == 20 and r["complete"] is True, str(r))
 
+# P01-2, no meta_json: the scan's first frame (float16 4x3 next to the 8x6 JPEG)
+# fixes its depth layout, and the stored meta.json must say so.
 r = call("scan_start", {"label": "P01", "side": "L", "capture": "H"})
 check("same name gets a suffix", r["ok"] is True and r["scan"] == "P01-2_L_H", str(r))
-r = call("frame", header(0, t0, 4, 3, "float16"), JPEG, struct.pack("<12e", *([0.3] * 12)), INTR + bytes(12))
-check("float16 depth and 48-byte intrinsics", r["ok"] is True, str(r))
+
+
+def depth16(k, w=4, h=3):
+    return struct.pack(f"<{w*h}e", *[0.25 + 0.01 * (i + k) for i in range(w * h)])
+
+
+for n in range(3):
+    r = call("frame", header(n, t0 + n * 100_000_000, 4, 3, "float16"), JPEG, depth16(n), INTR48)
+    check(f"float16 frame {n} with 48-byte intrinsics", r["ok"] is True and r["n"] == n, str(r))
+r = call("frame", header(3, t0 + 300_000_000, 4, 3, "float32"), JPEG, struct.pack("<12f", *([0.3] * 12)), INTR)
+check("float32 frame in a float16 scan refused",
+      r["ok"] is False and "encoding float32" in r["error"] and "float16" in r["error"], str(r))
+r = call("frame", header(3, t0 + 300_000_000, 8, 6, "float16"), JPEG, depth16(0, 8, 6), INTR)
+check("frame of another depth size refused", r["ok"] is False and "size 8x6" in r["error"], str(r))
+r = call("scan_stop", {})
+check("float16 scan_stop", r["ok"] is True and r["frames"] == 3, str(r))
+
+# P03: the phone's meta_json says nothing about depth; float16 frames make the
+# server add the depth keys to it.
+r = call("scan_start", {"label": "P03", "side": "L", "capture": "H",
+                        "meta_json": '{"format": "fit2ear-recording/1", "device": "phone text"}'})
+check("scan_start with meta_json lacking depth", r["ok"] is True and r["scan"] == "P03_L_H", str(r))
+for n in range(2):
+    r = call("frame", header(n, t0 + n * 100_000_000, 4, 3, "float16"), JPEG, depth16(n), INTR)
+    check(f"P03 float16 frame {n}", r["ok"] is True, str(r))
+r = call("scan_stop", {})
+check("P03 scan_stop", r["ok"] is True and r["frames"] == 2, str(r))
+
+r = call("scan_start", {"label": "P04", "side": "L", "capture": "H", "meta_json": '{"depth": {"encoding": "int8"}}'})
+check("unknown depth encoding in meta_json refused", r["ok"] is False and "depth.encoding" in r["error"], str(r))
+
+# P02: meta_json declares float16 4x3, so even a first float32 frame is refused.
+meta = '{"format": "fit2ear-recording/1", "depth": {"width": 4, "height": 3, "encoding": "float16", "unit": "m"}}'
+r = call("scan_start", {"label": "P02", "side": "L", "capture": "H", "meta_json": meta})
+check("scan_start declaring float16", r["ok"] is True and r["scan"] == "P02_L_H", str(r))
+r = call("frame", header(0, t0), JPEG, depth(0), INTR)
+check("float32 frame against a float16 meta_json refused",
+      r["ok"] is False and "meta.json" in r["error"], str(r))
+r = call("frame", header(0, t0, 4, 3, "float16"), JPEG, depth16(0), INTR)
+check("declared float16 frame", r["ok"] is True, str(r))
 
 # A message over the server's size limit: the server drops the connection.
 disconnected = []

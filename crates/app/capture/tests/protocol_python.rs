@@ -67,7 +67,7 @@ fn python_socketio_phone_session() {
         .map(|e| e.file_name().to_string_lossy().to_string())
         .collect();
     scans.sort();
-    assert_eq!(scans, ["P01-2_L_H", "P01_L_H"]);
+    assert_eq!(scans, ["P01-2_L_H", "P01_L_H", "P02_L_H", "P03_L_H"]);
 
     // The finished scan: 5 frames, 20 IMU rows, a joint line, final meta.
     let done = data.join("P01_L_H");
@@ -84,8 +84,47 @@ fn python_socketio_phone_session() {
         b"1 0 0 0 0 0 0\n"
     );
 
-    // The scan cut off by the dropped connection keeps its frame, marked incomplete.
-    let cut = data.join("P01-2_L_H");
+    // P01-2: float16 frames with no meta_json. The meta.json declares what was
+    // stored, and f2e_io reads the depth values the phone sent.
+    let f16 = data.join("P01-2_L_H");
+    assert!(!f2e_capture::storage::is_marked_incomplete(&f16));
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(f16.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(
+        meta["depth"],
+        serde_json::json!({"width": 4, "height": 3, "encoding": "float16", "unit": "m"})
+    );
+    let check_depth = |dir: &std::path::Path, frames: usize| {
+        let rec = f2e_io::read_recording(dir, &f2e_io::ReadOptions::default()).unwrap();
+        assert_eq!(rec.frames.len(), frames, "{}", dir.display());
+        for (k, f) in rec.frames.iter().enumerate() {
+            assert_eq!((f.depth.width, f.depth.height), (4, 3));
+            for (i, z) in f.depth.depth_m.iter().enumerate() {
+                // What phone_client.py's depth16(k) sent, to float16 precision.
+                let want = 0.25 + 0.01 * (i + k) as f32;
+                assert!(
+                    (z - want).abs() < 2e-4,
+                    "frame {k} pixel {i}: {z} vs {want}"
+                );
+            }
+        }
+        rec
+    };
+    check_depth(&f16, 3);
+    // The refused float32 frame 3 left nothing behind.
+    assert!(!f16.join("depth_3.data").exists());
+
+    // P03: the phone's meta_json lacked the depth keys; they were added to it.
+    let p03 = data.join("P03_L_H");
+    let rec = check_depth(&p03, 2);
+    assert_eq!(rec.meta.device.as_deref(), Some("phone text"));
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(p03.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["depth"]["encoding"], "float16");
+
+    // P02, cut off by the dropped connection: its declared float16 frame is
+    // kept, marked incomplete, and reads back.
+    let cut = data.join("P02_L_H");
     for _ in 0..100 {
         if server.app.sessions.lock().unwrap().is_empty() {
             break;
@@ -94,12 +133,13 @@ fn python_socketio_phone_session() {
     }
     assert!(f2e_capture::storage::is_marked_incomplete(&cut));
     assert!(cut.join("time_0.data").exists());
+    assert!(check_depth(&cut, 1).meta.incomplete);
     // Every refusal was logged (counted).
     assert!(
         server
             .app
             .refusals
             .load(std::sync::atomic::Ordering::Relaxed)
-            >= 15
+            >= 24
     );
 }
