@@ -1,6 +1,9 @@
-//! Driving the arm during a robot scan: connect, run the sweep, append each
-//! joint reading to the scan's `joints.txt` (timestamps in nanoseconds on the
-//! server's clock; FORMAT.md accepts a constant offset to the phone's).
+//! Driving the arm during a robot scan: plan the sweep (by default the arc
+//! around the ear of domain facts §6, solved by inverse kinematics into a
+//! continuous joint path: `f2e_niryo::sweep_plan`), connect, run it, and
+//! append each joint reading to the scan's `joints.txt` (timestamps in
+//! nanoseconds on the server's clock; FORMAT.md accepts a constant offset to
+//! the phone's).
 
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
@@ -43,11 +46,13 @@ fn sweep(
     stop: &AtomicBool,
     state: &Mutex<String>,
 ) -> Result<f2e_niryo::ScanTrajectoryReport, f2e_niryo::NiryoError> {
+    set(state, "planning the sweep");
+    let waypoints = settings.trajectory.waypoints()?;
+    let planned = waypoints.len();
     let mut client = f2e_niryo::NiryoClient::connect(settings.addr.as_str(), CONNECT_TIMEOUT)?;
     set(state, "calibrating");
-    let planned = settings.trajectory.waypoints()?.len();
     let mut k = 0usize;
-    f2e_niryo::run_scan_trajectory(&mut client, &settings.trajectory, stop, |q| {
+    f2e_niryo::run_waypoints(&mut client, &waypoints, &settings.trajectory, stop, |q| {
         k += 1;
         set(state, &format!("moving {k}/{planned}"));
         let t_ns = now_ns();

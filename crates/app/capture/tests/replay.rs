@@ -82,6 +82,7 @@ fn robot_scan_logs_the_arm_joints() {
         return_home: false,
         ..Default::default()
     };
+    let trajectory_copy = trajectory.clone();
     let settings = f2e_capture::RobotSettings {
         addr: robot.addr.to_string(),
         trajectory,
@@ -102,10 +103,13 @@ fn robot_scan_logs_the_arm_joints() {
         .collect();
     assert_eq!(lines.len(), 11, "{text}");
     assert!(lines.iter().all(|l| l.len() == 7));
-    // The last reading is the sweep's last keyframe; timestamps increase.
-    let last_key = f2e_niryo::ScanTrajectoryConfig::default().keyframes_rad[2];
-    for (a, b) in lines[10][1..].iter().zip(last_key) {
-        assert!((a - b).abs() < 1e-9);
+    // The readings are the planned sweep's waypoints; timestamps increase.
+    let planned = trajectory_copy.waypoints().unwrap();
+    assert_eq!(planned.len(), 11);
+    for (line, q) in lines.iter().zip(&planned) {
+        for (a, b) in line[1..].iter().zip(q) {
+            assert!((a - b).abs() < 1e-9);
+        }
     }
     assert!(lines.windows(2).all(|w| w[1][0] > w[0][0]));
 }

@@ -1,5 +1,6 @@
-//! The scanning trajectory of the arm: a joint-space sweep through keyframes,
-//! sampled at the logging rate. Each waypoint is one `MOVE`; after it the
+//! The scanning trajectory of the arm: the planned arc around the ear
+//! ([`crate::sweep_plan`]) or a joint-space sweep through keyframes, sampled
+//! at the logging rate. Each waypoint is one `MOVE`; after it the
 //! joints are read back with `GET_JOINTS` and handed to the caller, which
 //! writes them to `joints.txt`. (The robot's TCP server runs one command at a
 //! time, so reading joints *during* a long move is impossible: short moves at
@@ -8,19 +9,24 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use crate::sweep_plan::{SweepPlanConfig, plan_sweep};
 use crate::{NiryoClient, NiryoError};
 
-/// The sweep. Defaults: a 126° arc of joint 1 (the base) with the wrist rolled
-/// against it, 12 s long, logged at 10 Hz, at 50 % of the arm's speed. They
-/// are a starting point: recompute the keyframes for your mount (domain facts
-/// §6: phone flat on the side of the flange, base ~0.44 m out along the ear's
-/// normal and ~0.30 m below it) with `f2e_robot`'s inverse kinematics.
+/// The sweep. By default it is planned (see [`crate::sweep_plan`]): the
+/// camera on a 130° arc at 23 cm around an ear 0.44 m in front of the base
+/// and 0.30 m above it, looking at the ear centre, phone flat on the side of
+/// the flange (domain facts §6); 12 s long, logged at 10 Hz, at 50 % of the
+/// arm's speed. Set the [`Self::sweep`] geometry to your mount and subject,
+/// or give joint keyframes to sweep through instead.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ScanTrajectoryConfig {
-    /// Joint configurations (rad, joints 1..6) the sweep passes through, in order.
+    /// The planned arc's geometry (used when `keyframes_rad` is empty).
+    pub sweep: SweepPlanConfig,
+    /// Joint configurations (rad, joints 1..6) to sweep through, in order,
+    /// instead of the planned arc; empty (the default) plans the arc.
     pub keyframes_rad: Vec<[f64; 6]>,
-    /// Time from the first keyframe to the last, seconds.
+    /// Time from the first waypoint to the last, seconds.
     pub duration_s: f64,
     /// Waypoints (and joint log lines) per second.
     pub sample_rate_hz: f64,
@@ -33,11 +39,8 @@ pub struct ScanTrajectoryConfig {
 impl Default for ScanTrajectoryConfig {
     fn default() -> Self {
         Self {
-            keyframes_rad: vec![
-                [-1.1, 0.2, -0.5, 0.0, -0.6, 0.8],
-                [0.0, 0.3, -0.6, 0.0, -0.6, 0.0],
-                [1.1, 0.2, -0.5, 0.0, -0.6, -0.8],
-            ],
+            sweep: SweepPlanConfig::default(),
+            keyframes_rad: Vec::new(),
             duration_s: 12.0,
             sample_rate_hz: 10.0,
             velocity_percent: 50,
@@ -47,14 +50,12 @@ impl Default for ScanTrajectoryConfig {
 }
 
 impl ScanTrajectoryConfig {
-    /// Checks the fields (no silent fixing).
+    /// Checks the fields (no silent fixing; whether the arc is reachable
+    /// shows when it is planned).
     pub fn validate(&self) -> Result<(), NiryoError> {
         let bad = |m: String| Err(NiryoError::InvalidArgument(m));
-        if self.keyframes_rad.len() < 2 {
-            return bad(format!(
-                "need at least 2 keyframes, got {}",
-                self.keyframes_rad.len()
-            ));
+        if self.keyframes_rad.len() == 1 {
+            return bad("need at least 2 keyframes (or none, to plan the arc), got 1".into());
         }
         if self.keyframes_rad.iter().flatten().any(|q| !q.is_finite()) {
             return bad("non-finite keyframe joint".into());
@@ -77,14 +78,26 @@ impl ScanTrajectoryConfig {
                 self.velocity_percent
             ));
         }
+        if self.keyframes_rad.is_empty() {
+            self.sweep.validate()?;
+        }
         Ok(())
     }
 
-    /// The waypoints: `duration_s * sample_rate_hz + 1` configurations, spaced
-    /// evenly in joint-space arc length along the keyframe polyline.
+    /// Number of waypoints: `duration_s * sample_rate_hz + 1`.
+    fn waypoint_count(&self) -> usize {
+        (self.duration_s * self.sample_rate_hz).round().max(1.0) as usize + 1
+    }
+
+    /// The waypoints, `duration_s * sample_rate_hz + 1` configurations: the
+    /// planned arc (evenly spaced in arc angle), or the keyframe polyline
+    /// (evenly spaced in joint-space arc length).
     pub fn waypoints(&self) -> Result<Vec<[f64; 6]>, NiryoError> {
         self.validate()?;
-        let n = (self.duration_s * self.sample_rate_hz).round().max(1.0) as usize;
+        if self.keyframes_rad.is_empty() {
+            return plan_sweep(&self.sweep, self.waypoint_count()).map(|p| p.waypoints_rad);
+        }
+        let n = self.waypoint_count() - 1;
         let seg_len: Vec<f64> = self
             .keyframes_rad
             .windows(2)
@@ -133,22 +146,35 @@ pub struct ScanTrajectoryReport {
 }
 
 /// Runs the sweep on a connected arm: calibrate, set the speed, move to the
-/// first keyframe, then waypoint by waypoint at `sample_rate_hz`, calling
+/// first waypoint, then waypoint by waypoint at `sample_rate_hz`, calling
 /// `on_sample(joints_rad)` after each `GET_JOINTS`. `stop` ends it between
 /// waypoints.
 pub fn run_scan_trajectory(
     client: &mut NiryoClient,
     config: &ScanTrajectoryConfig,
     stop: &AtomicBool,
-    mut on_sample: impl FnMut([f64; 6]),
+    on_sample: impl FnMut([f64; 6]),
 ) -> Result<ScanTrajectoryReport, NiryoError> {
     let waypoints = config.waypoints()?;
+    run_waypoints(client, &waypoints, config, stop, on_sample)
+}
+
+/// [`run_scan_trajectory`] with the waypoints already planned
+/// (`config.waypoints()`), for callers that show the plan first.
+pub fn run_waypoints(
+    client: &mut NiryoClient,
+    waypoints: &[[f64; 6]],
+    config: &ScanTrajectoryConfig,
+    stop: &AtomicBool,
+    mut on_sample: impl FnMut([f64; 6]),
+) -> Result<ScanTrajectoryReport, NiryoError> {
+    config.validate()?;
     client.calibrate_auto()?;
     client.set_arm_max_velocity(config.velocity_percent)?;
     let period = Duration::from_secs_f64(1.0 / config.sample_rate_hz);
     let mut done = 0;
     let mut next_tick = Instant::now();
-    for q in &waypoints {
+    for q in waypoints {
         if stop.load(Ordering::SeqCst) {
             break;
         }
@@ -179,7 +205,14 @@ mod tests {
 
     #[test]
     fn waypoints_start_and_end_at_the_keyframes_and_are_evenly_spaced() {
-        let config = ScanTrajectoryConfig::default();
+        let config = ScanTrajectoryConfig {
+            keyframes_rad: vec![
+                [-1.1, 0.2, -0.5, 0.0, -0.6, 0.8],
+                [0.0, 0.3, -0.6, 0.0, -0.6, 0.0],
+                [1.1, 0.2, -0.5, 0.0, -0.6, -0.8],
+            ],
+            ..Default::default()
+        };
         let w = config.waypoints().expect("valid");
         assert_eq!(w.len(), 121);
         assert_eq!(w[0], config.keyframes_rad[0]);
@@ -218,5 +251,13 @@ mod tests {
             ..Default::default()
         };
         assert!(c.validate().is_err());
+        let mut c = ScanTrajectoryConfig::default();
+        c.sweep.robot_model = "ur5".into();
+        assert!(c.validate().is_err());
+        // An arc out of the arm's reach is refused when planned, with why.
+        let mut c = ScanTrajectoryConfig::default();
+        c.sweep.distance_m = 0.6;
+        let e = c.waypoints().unwrap_err().to_string();
+        assert!(e.contains("no continuous joint path"), "{e}");
     }
 }
