@@ -48,6 +48,7 @@ pub fn fuse(
     let mut calibration = Calibration::default();
 
     // 1. Consecutive registration and the registration-only chain.
+    let t0 = std::time::Instant::now();
     let (mut edges, mut failed) = register_pairs(
         input.clouds,
         &consecutive_pairs(n),
@@ -56,6 +57,12 @@ pub fn fuse(
         config,
     )?;
     let chain = chain_from_consecutive(n, &edges, &mut warnings);
+    tracing::info!(
+        "consecutive registration: {} edges, {failed} failed, {:.2} s",
+        edges.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let t1 = std::time::Instant::now();
 
     // 2. The IMU onto the frames' clock.
     let use_imu = config.use_imu && input.imu.len() >= 4;
@@ -138,7 +145,15 @@ pub fn fuse(
         pairs.extend(loop_closure_pairs(&initial, config));
     }
     let guess = |i: usize, j: usize| Some(initial[i].inverse() * initial[j]);
+    tracing::info!("calibration: {:.2} s", t1.elapsed().as_secs_f64());
+    let t2 = std::time::Instant::now();
     let (more, more_failed) = register_pairs(input.clouds, &pairs, guess, registration, config)?;
+    tracing::info!(
+        "group and loop registration: {} pairs, {more_failed} failed, {:.2} s",
+        pairs.len(),
+        t2.elapsed().as_secs_f64()
+    );
+    let t3 = std::time::Instant::now();
     edges.extend(more);
     failed += more_failed;
     if robot_setup.is_none() && imu_setup.is_none() {
@@ -158,6 +173,7 @@ pub fn fuse(
         calibration,
     };
     let mut result = solve_graph(&setup, &edges, config)?;
+    tracing::info!("pose graph: {:.2} s", t3.elapsed().as_secs_f64());
     result.edges.failed_registrations = failed;
     warnings.append(&mut result.warnings);
     result.warnings = warnings;

@@ -45,7 +45,14 @@ fn clouds(config: &SimConfig) -> (Vec<PointCloud>, Vec<Se3>) {
         rec.frames.len(),
         t0.elapsed().as_secs_f64()
     );
-    let cfg = DepthToCloudConfig::default();
+    let mut cfg = DepthToCloudConfig::default();
+    if let Some(v) = std::env::var("F2E_VOXEL").ok().and_then(|v| v.parse().ok()) {
+        cfg.voxel_size_m = v;
+    }
+    if let Some(v) = std::env::var("F2E_NRAD").ok().and_then(|v| v.parse().ok()) {
+        cfg.normal.radius_m = v;
+        cfg.normal.max_neighbors = 100;
+    }
     let poses: Vec<Se3> = gt.world_from_camera.iter().map(|p| p.1).collect();
     let clouds = rec
         .frames
@@ -278,31 +285,70 @@ fn export(args: &[String]) {
     );
 }
 
+/// ICP started from the true relative pose, on noise-free and noisy
+/// frames: with no noise it must stay at the truth (the simulator and the
+/// back-projection agree); with noise it shows the error the noise alone causes.
 fn diag(args: &[String]) {
-    let mut sim = SimConfig::robot_default(arg(args, "--seed", 0));
-    sim.frames = 3;
-    let (clouds, poses) = clouds(&sim);
-    let (src, tgt) = (&clouds[0], &clouds[1]);
-    let tree = f2e_geom::KdTree::new(&tgt.points);
-    let truth = poses[1].inverse() * poses[0];
-    let cfg = IcpConfig::default();
-    for (name, t) in [
-        ("identity", Se3::identity()),
-        ("truth", truth),
-        ("inverse", truth.inverse()),
-    ] {
-        let (_, n) = information::information_matrix(src, tgt, &tree, &t, 0.002);
-        eprintln!("{name}: fitness {:.3}", n as f64 / src.len() as f64);
+    let seed = arg(args, "--seed", 0);
+    let frames: u32 = arg(args, "--frames", 8);
+    let capture = arg(args, "--capture", "robot".to_string());
+    for noise in [false, true] {
+        let mut sim = if capture == "hand" {
+            SimConfig::hand_default(seed)
+        } else {
+            SimConfig::robot_default(seed)
+        };
+        sim.frames = frames;
+        sim.noise.enabled = noise;
+        sim.noise.sigma_z_per_m2 = arg(args, "--sigma", sim.noise.sigma_z_per_m2);
+        sim.noise.correlated_fraction = arg(args, "--corr", sim.noise.correlated_fraction);
+        sim.noise.flying_pixel_probability = arg(args, "--fly", sim.noise.flying_pixel_probability);
+        sim.noise.quantize_float16 = arg(args, "--f16", sim.noise.quantize_float16);
+        sim.noise.projector_shadows = arg(args, "--shadows", sim.noise.projector_shadows);
+        let (clouds, poses) = clouds(&sim);
+        let cfg = IcpConfig::default();
+        for s in 0..clouds.len().saturating_sub(1) {
+            let (src, tgt) = (&clouds[s], &clouds[s + 1]);
+            let tree = f2e_geom::KdTree::new(&tgt.points);
+            let truth = poses[s + 1].inverse() * poses[s];
+            let r = if std::env::var("F2E_GICP").is_ok() {
+                f2e_register::icp::gicp(src, tgt, &truth, &cfg).unwrap()
+            } else {
+                icp_point_to_plane_with_index(src, tgt, &tree, &truth, &cfg).unwrap()
+            };
+            let (d, m) = error(&r.target_from_source, &truth);
+            // Cramér-Rao-style bound: point-to-plane residual noise of both
+            // clouds (σ_z at the mean depth, √2), inflated by the number of
+            // points per correlation area of the noise field.
+            let (info, _) = information::information_matrix(src, tgt, &tree, &truth, 0.002);
+            let z = src.points.iter().map(|p| p.z).sum::<f64>() / src.len() as f64;
+            let sigma = sim.noise.sigma_z_per_m2 * z * z;
+            let px_per_voxel = 0.001 * sim.camera.fx_at_640_px / z;
+            let kern = sim.noise.correlation_kernel_sigma_px;
+            let inflation = sim.noise.correlated_fraction
+                * (4.0 * std::f64::consts::PI * kern * kern / (px_per_voxel * px_per_voxel))
+                    .max(1.0)
+                + (1.0 - sim.noise.correlated_fraction);
+            let cov = info.try_inverse().unwrap() * (2.0 * sigma * sigma * inflation);
+            let t_std = (cov[(0, 0)] + cov[(1, 1)] + cov[(2, 2)]).sqrt() * 1e3;
+            let r_std = (cov[(3, 3)] + cov[(4, 4)] + cov[(5, 5)])
+                .sqrt()
+                .to_degrees();
+            let el = r.target_from_source * truth.inverse();
+            eprintln!(
+                "    bound: {r_std:.4} deg {t_std:.4} mm (left error {:.4} deg {:.4} mm)",
+                el.rotation_angle().to_degrees(),
+                el.translation.norm() * 1e3
+            );
+            eprintln!(
+                "noise {noise} pair {s}: {} pts, icp from truth converged {} fitness {:.3} rmse {:.3} mm, err {d:.4} deg {m:.4} mm",
+                src.len(),
+                r.converged,
+                r.fitness,
+                r.rmse_m * 1e3
+            );
+        }
     }
-    let r = icp_point_to_plane_with_index(src, tgt, &tree, &truth, &cfg).unwrap();
-    eprintln!(
-        "icp from truth: {:?} err {:?}",
-        (r.converged, r.fitness, r.rmse_m),
-        error(&r.target_from_source, &truth)
-    );
-    eprintln!("truth motion: {:?}", error(&truth, &Se3::identity()));
-    let b = src.bounds().unwrap();
-    eprintln!("bounds {:?} {:?}", b.0.as_slice(), b.1.as_slice());
 }
 
 fn main() {

@@ -3,7 +3,9 @@
 //!
 //! Steps, in order: validity and range filtering, flying-pixel removal at
 //! depth edges, optional crop to a pixel region of interest, back-projection
-//! with the intrinsics scaled to the depth map, colour lookup in the RGB image,
+//! with the intrinsics scaled to the depth map, optional crop to a sphere
+//! around the scan target (the surface the camera is aimed at: a scan keeps
+//! the ear near the image centre), colour lookup in the RGB image,
 //! voxel downsampling (Open3D's voxel averaging), PCA normals oriented towards
 //! the camera centre.
 
@@ -43,6 +45,17 @@ pub struct DepthToCloudConfig {
     pub flying_pixel_max_jump_ratio: f64,
     /// Keep only this pixel rectangle of the depth map. Default: everything.
     pub roi: Option<PixelRoi>,
+    /// Keep only points within this distance of the scan target, metres; 0
+    /// keeps everything. The target is the point on the optical axis at the
+    /// median valid depth of the central window (see
+    /// `target_window_fraction`): the ear the camera is aimed at. Default
+    /// 50 mm, which holds a whole adult ear (50–75 mm long) when it sits up to
+    /// about 15 mm off the image centre, and drops face, hair and background,
+    /// which only cost time in registration.
+    pub target_crop_radius_m: f64,
+    /// Side of the central window that locates the scan target, as a fraction
+    /// of the image's width and height. Default 0.2.
+    pub target_window_fraction: f64,
     /// Voxel edge for downsampling, metres; 0 keeps every pixel. Default 1 mm.
     pub voxel_size_m: f64,
     /// Neighbourhood of the normal fit (after downsampling).
@@ -56,6 +69,8 @@ impl Default for DepthToCloudConfig {
             max_depth_m: 0.5,
             flying_pixel_max_jump_ratio: 0.02,
             roi: None,
+            target_crop_radius_m: 0.05,
+            target_window_fraction: 0.2,
             voxel_size_m: 0.001,
             normal: NormalConfig::default(),
         }
@@ -77,6 +92,18 @@ impl DepthToCloudConfig {
             return bad(format!(
                 "flying_pixel_max_jump_ratio {} must be >= 0",
                 self.flying_pixel_max_jump_ratio
+            ));
+        }
+        if !(self.target_crop_radius_m >= 0.0 && self.target_crop_radius_m.is_finite()) {
+            return bad(format!(
+                "target_crop_radius_m {} must be >= 0",
+                self.target_crop_radius_m
+            ));
+        }
+        if !(self.target_window_fraction > 0.0 && self.target_window_fraction <= 1.0) {
+            return bad(format!(
+                "target_window_fraction {} must be in (0, 1]",
+                self.target_window_fraction
             ));
         }
         if !(self.voxel_size_m >= 0.0 && self.voxel_size_m.is_finite()) {
@@ -137,6 +164,12 @@ pub fn depth_to_cloud(
         ),
         None => (0, w, 0, h),
     };
+    let target = if config.target_crop_radius_m > 0.0 {
+        Some(scan_target(depth_m, &valid, w, h, &camera, config)?)
+    } else {
+        None
+    };
+    let r2 = config.target_crop_radius_m.powi(2);
     let mut points = Vec::new();
     let mut colors = Vec::new();
     for row in r0..r1 {
@@ -145,7 +178,11 @@ pub fn depth_to_cloud(
             if !valid[i] {
                 continue;
             }
-            points.push(camera.back_project_pixel(col as u32, row as u32, depth_m[i] as f64));
+            let p = camera.back_project_pixel(col as u32, row as u32, depth_m[i] as f64);
+            if target.is_some_and(|t| (p - t).norm_squared() > r2) {
+                continue;
+            }
+            points.push(p);
             if let (Some((data, iw, _)), Some(s)) = (rgb, color_scale) {
                 colors.push(block_mean_color(data, iw as usize, col, row, s));
             }
@@ -168,6 +205,38 @@ pub fn depth_to_cloud(
     orient_normals_towards(&cloud.points, &mut normals, &Vec3::zeros());
     cloud.normals = Some(normals);
     Ok(cloud)
+}
+
+/// The scan target in the camera frame: the point on the optical axis at the
+/// median valid depth of the central window.
+fn scan_target(
+    depth_m: &[f32],
+    valid: &[bool],
+    w: usize,
+    h: usize,
+    camera: &PinholeCamera,
+    config: &DepthToCloudConfig,
+) -> Result<Vec3, RegisterError> {
+    let f = config.target_window_fraction;
+    let (hw, hh) = (
+        ((w as f64 * f * 0.5).ceil() as usize).max(1),
+        ((h as f64 * f * 0.5).ceil() as usize).max(1),
+    );
+    let (cc, cr) = (w / 2, h / 2);
+    let mut depths: Vec<f32> = (cr.saturating_sub(hh)..(cr + hh).min(h))
+        .flat_map(|r| (cc.saturating_sub(hw)..(cc + hw).min(w)).map(move |c| r * w + c))
+        .filter(|&i| valid[i])
+        .map(|i| depth_m[i])
+        .collect();
+    // At least 1 % of the window must see the target, or there is none to crop to.
+    if depths.len() * 100 < 4 * hw * hh {
+        return Err(RegisterError::Empty(
+            "central window of the depth map (no scan target to crop around; set target_crop_radius_m = 0 to keep the whole frame)",
+        ));
+    }
+    let mid = depths.len() / 2;
+    let (_, z, _) = depths.select_nth_unstable_by(mid, f32::total_cmp);
+    Ok(camera.back_project(camera.cx, camera.cy, *z as f64))
 }
 
 /// Valid, in range, and not a flying pixel.
@@ -265,6 +334,7 @@ mod tests {
         let depth = vec![0.2f32; 40 * 30];
         let config = DepthToCloudConfig {
             voxel_size_m: 0.0,
+            target_crop_radius_m: 0.0,
             ..Default::default()
         };
         let c = depth_to_cloud(&depth, 40, 30, &camera(), None, &config).unwrap();
@@ -275,6 +345,66 @@ mod tests {
         for n in c.normals.as_ref().unwrap() {
             assert!((n.z + 1.0).abs() < 1e-6, "normal {n:?} should be -z");
         }
+    }
+
+    #[test]
+    fn target_crop_keeps_a_sphere_around_the_aimed_at_surface() {
+        // A 0.3 m wall with a 0.2 m box face in the middle: the target is on
+        // the box face, every kept point is within the radius of it, and the
+        // points beyond it (most of the wall) are gone.
+        let cam = PinholeCamera {
+            fx: 100.0,
+            fy: 100.0,
+            cx: 50.0,
+            cy: 40.0,
+            width: 100,
+            height: 80,
+        };
+        let mut depth = vec![0.3f32; 100 * 80];
+        for row in 30..50 {
+            for col in 40..60 {
+                depth[row * 100 + col] = 0.2;
+            }
+        }
+        let config = DepthToCloudConfig {
+            voxel_size_m: 0.0,
+            target_crop_radius_m: 0.03,
+            ..Default::default()
+        };
+        let c = depth_to_cloud(&depth, 100, 80, &cam, None, &config).unwrap();
+        let target = Vec3::new(0.0, 0.0, 0.2);
+        assert!(c.points.iter().all(|p| (p - target).norm() <= 0.03 + 1e-12));
+        let all = depth_to_cloud(
+            &depth,
+            100,
+            80,
+            &cam,
+            None,
+            &DepthToCloudConfig {
+                target_crop_radius_m: 0.0,
+                ..config.clone()
+            },
+        )
+        .unwrap();
+        let brute = all
+            .points
+            .iter()
+            .filter(|p| (*p - target).norm() <= 0.03)
+            .count();
+        assert_eq!(c.len(), brute);
+        assert!(
+            brute > 100 && brute < all.len() / 4,
+            "{brute} of {}",
+            all.len()
+        );
+        // Nothing valid in the central window: a clear error, not a guess.
+        for row in 20..60 {
+            for col in 30..70 {
+                depth[row * 100 + col] = f32::NAN;
+            }
+        }
+        let err = depth_to_cloud(&depth, 100, 80, &cam, None, &config).unwrap_err();
+        assert!(err.to_string().contains("central window"), "{err}");
     }
 
     #[test]
@@ -290,6 +420,7 @@ mod tests {
         depth[2] = 0.9;
         let config = DepthToCloudConfig {
             voxel_size_m: 0.0,
+            target_crop_radius_m: 0.0,
             ..Default::default()
         };
         let c = depth_to_cloud(&depth, 40, 30, &camera(), None, &config).unwrap();
@@ -326,6 +457,7 @@ mod tests {
         }
         let config = DepthToCloudConfig {
             voxel_size_m: 0.0,
+            target_crop_radius_m: 0.0,
             ..Default::default()
         };
         let c = depth_to_cloud(&depth, 40, 30, &camera(), Some((&img, 80, 60)), &config).unwrap();

@@ -54,6 +54,19 @@ impl Default for FpfhConfig {
     }
 }
 
+impl FpfhConfig {
+    /// Checks a positive, finite radius and at least two neighbours.
+    pub fn validate(&self) -> Result<(), RegisterError> {
+        if !(self.radius_m > 0.0 && self.radius_m.is_finite()) || self.max_neighbors < 2 {
+            return Err(RegisterError::InvalidConfig(format!(
+                "FPFH radius {} m must be > 0 and max_neighbors {} >= 2",
+                self.radius_m, self.max_neighbors
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// FPFH of every point of `cloud`, which must carry normals.
 pub fn compute_fpfh(cloud: &PointCloud, config: &FpfhConfig) -> Result<Fpfh, RegisterError> {
     check_input(cloud, config)?;
@@ -94,12 +107,7 @@ pub fn compute_fpfh_with_index(
 }
 
 fn check_input(cloud: &PointCloud, config: &FpfhConfig) -> Result<(), RegisterError> {
-    if !(config.radius_m > 0.0 && config.radius_m.is_finite()) || config.max_neighbors < 2 {
-        return Err(RegisterError::InvalidConfig(format!(
-            "FPFH radius {} m must be > 0 and max_neighbors {} >= 2",
-            config.radius_m, config.max_neighbors
-        )));
-    }
+    config.validate()?;
     if cloud.is_empty() {
         return Err(RegisterError::Empty("cloud for FPFH"));
     }

@@ -63,7 +63,9 @@ pub struct RegistrationConfig {
     pub max_rmse_m: f64,
     /// If local registration from a guess is not trusted, try global. Default true.
     pub fallback_to_global: bool,
-    /// Compute FPFH in [`prepare`] (needed for global registration). Default true.
+    /// Allow global registration (FPFH + RANSAC). The features of a cloud are
+    /// computed the first time a pair needs them and kept, so a pose graph
+    /// whose guesses all hold pays nothing for them. Default true.
     pub compute_features: bool,
 }
 
@@ -110,7 +112,8 @@ struct Level {
 pub struct PreparedCloud {
     cloud: PointCloud,
     tree: KdTree,
-    fpfh: Option<Fpfh>,
+    /// FPFH, computed on first use (see [`PreparedCloud::features`]).
+    fpfh: std::sync::OnceLock<Fpfh>,
     levels: Vec<Level>,
 }
 
@@ -120,9 +123,20 @@ impl PreparedCloud {
         &self.cloud
     }
 
-    /// Its FPFH descriptors, if computed.
+    /// Its FPFH descriptors, if already computed.
     pub fn fpfh(&self) -> Option<&Fpfh> {
-        self.fpfh.as_ref()
+        self.fpfh.get()
+    }
+
+    /// Its FPFH descriptors, computed with `config` on the first call and
+    /// cached (thread-safe; concurrent first calls may both compute, one
+    /// result is kept).
+    pub fn features(&self, config: &FpfhConfig) -> Result<&Fpfh, RegisterError> {
+        if let Some(f) = self.fpfh.get() {
+            return Ok(f);
+        }
+        let f = compute_fpfh_with_index(&self.cloud, &self.tree, config)?;
+        Ok(self.fpfh.get_or_init(|| f))
     }
 }
 
@@ -152,11 +166,7 @@ pub fn prepare(
         orient_normals_towards(&cloud.points, &mut n, &Vec3::zeros());
         cloud.normals = Some(n);
     }
-    let fpfh = if config.compute_features {
-        Some(compute_fpfh_with_index(&cloud, &tree, &config.fpfh)?)
-    } else {
-        None
-    };
+    config.fpfh.validate()?;
     let levels = config
         .levels
         .iter()
@@ -165,7 +175,7 @@ pub fn prepare(
     Ok(PreparedCloud {
         cloud,
         tree,
-        fpfh,
+        fpfh: std::sync::OnceLock::new(),
         levels,
     })
 }
@@ -254,7 +264,7 @@ pub fn register_pair(
         Some(g) => {
             let local = refine(source, target, g, config)?;
             let first = finish(source, target, local, false, None, config);
-            if first.converged || !config.fallback_to_global || source.fpfh.is_none() {
+            if first.converged || !config.fallback_to_global || !config.compute_features {
                 return Ok(first);
             }
             let second = global_then_local(source, target, config)?;
@@ -275,11 +285,15 @@ fn global_then_local(
     target: &PreparedCloud,
     config: &RegistrationConfig,
 ) -> Result<PairResult, RegisterError> {
-    let (Some(fs), Some(ft)) = (&source.fpfh, &target.fpfh) else {
+    if !config.compute_features {
         return Err(RegisterError::InvalidConfig(
-            "global registration needs clouds prepared with compute_features".into(),
+            "global registration needs compute_features = true".into(),
         ));
-    };
+    }
+    let (fs, ft) = (
+        source.features(&config.fpfh)?,
+        target.features(&config.fpfh)?,
+    );
     let global = ransac_fpfh_with_index(
         &source.cloud,
         fs,

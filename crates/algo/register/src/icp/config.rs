@@ -13,9 +13,14 @@ pub struct IcpConfig {
     pub max_correspondence_distance_m: f64,
     /// Gauss-Newton iterations at most. Default 30.
     pub max_iterations: usize,
-    /// Converged when the translation step is below this, metres... Default 1 µm.
+    /// Converged when the translation step is below this, metres... Default
+    /// 10 µm: far below what one pair of TrueDepth frames can resolve (about
+    /// 0.3 mm, 0.3° for an ear), and loose enough that the hopping of nearest
+    /// neighbours on noisy depth does not stop a good alignment from counting
+    /// as converged (1 µm made about 7 % of good pairs fall back to global
+    /// registration on simulated scans).
     pub translation_eps_m: f64,
-    /// ...and the rotation step below this, radians. Default 1 µrad.
+    /// ...and the rotation step below this, radians. Default 10 µrad.
     pub rotation_eps_rad: f64,
     /// Robust kernel on the geometric residual (metres). Default Huber, k = 1 mm.
     pub kernel: RobustKernel,
@@ -42,8 +47,8 @@ impl Default for IcpConfig {
         Self {
             max_correspondence_distance_m: 0.003,
             max_iterations: 30,
-            translation_eps_m: 1e-6,
-            rotation_eps_rad: 1e-6,
+            translation_eps_m: 1e-5,
+            rotation_eps_rad: 1e-5,
             kernel: RobustKernel::Huber { k: 0.001 },
             min_inliers: 30,
             min_constraint_ratio: 1e-3,
