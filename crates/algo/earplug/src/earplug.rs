@@ -7,9 +7,10 @@
 //! canal (a tapered cylinder along the canal axis, as deep as configured and as
 //! the scan saw). A pull tab is added and a vent/sound bore subtracted:
 //!
-//! `plug = max(-(d_skin + fit), face, min(concha, canal))`, then
-//! `min(plug, tab)`, then `max(plug, -vent)`, the component holding the
-//! deepest interior sample, then marching cubes and the mesh checks.
+//! `plug = max(-(d_skin + fit), min(max(face, min(concha, canal)), tab))`,
+//! then `max(plug, -vent)`, the component holding the deepest interior
+//! sample, then marching cubes and the mesh checks. The skin distance takes
+//! its sign from the winding number (robust on soups of surface pieces).
 
 use f2e_geom::mesh_checks::{MeshReport, check_mesh};
 use f2e_geom::{TriangleMesh, Vec3};
@@ -22,6 +23,13 @@ use crate::orientation::orient_consistently;
 use crate::primitives::{capped_cylinder, capsule, half_space, segment_distance};
 use crate::sdf_grid::SdfGrid;
 use crate::wall_thickness::wall_thickness;
+
+/// Samples whose skin-free terms are this many voxels outside skip the skin query.
+const SHORTCUT_VOXELS: f64 = 3.0;
+
+/// The skin distance is exact within this many voxels (plus the allowance)
+/// and clamped beyond, where only its sign matters.
+const SKIN_BAND_VOXELS: f64 = 4.0;
 
 /// Vertices closer than this to the faceplate plane belong to its rim band.
 const FACEPLATE_RIM_BAND_M: f64 = 1e-3;
@@ -254,14 +262,20 @@ impl PlugLayout {
         (face.max(concha.min(canal)), tab, vent)
     }
 
-    fn value(&self, p: &Vec3, skin_sd: impl Fn(&Vec3) -> f64) -> f64 {
+    /// The plug field at `p`. The skin term bounds everything, the tab
+    /// included, so nothing passes through the skin by more than the
+    /// allowance. Where the cheap terms alone are already farther outside than
+    /// [`SHORTCUT_VOXELS`] voxels the skin is not queried: no marching-cubes
+    /// edge reaches such a sample (the terms are 1-Lipschitz, or nearly).
+    fn value(&self, p: &Vec3, voxel_m: f64, skin_sd: f64) -> f64 {
         let (body, tab, vent) = self.shape_terms(p);
-        let plug = if body > 4e-3 {
-            body
+        let shape = body.min(tab);
+        let plug = if shape > SHORTCUT_VOXELS * voxel_m || skin_sd.is_nan() {
+            shape
         } else {
-            body.max(-(skin_sd(p) + self.fit_m))
+            shape.max(-(skin_sd + self.fit_m))
         };
-        plug.min(tab).max(-vent)
+        plug.max(-vent)
     }
 
     fn bounds(&self) -> (Vec3, Vec3) {
@@ -316,14 +330,36 @@ pub fn build_earplug(
     }
     let bvh = TriangleBvh::new(&ear);
     let layout = PlugLayout::new(anatomy, config);
+    let band_m = SKIN_BAND_VOXELS * config.voxel_size_m + config.fit_allowance_m.abs();
     let skin_sd = |p: &Vec3| {
         bvh.signed_distance(p, f64::INFINITY)
             .unwrap_or(f64::INFINITY)
     };
     let (lo, hi) = layout.bounds();
-    let mut grid = SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| {
-        layout.value(p, skin_sd)
+    let voxel = config.voxel_size_m;
+    // The skin distance, only where the plug's other terms leave it a say
+    // (NaN elsewhere), clamped to the band; then its signs repaired: on a
+    // soup of surface pieces the closest feature's normal can point the wrong
+    // way over small pockets, which let the plug through the skin near the
+    // canal entrance.
+    let mut skin = SdfGrid::sample(&lo, &hi, voxel, 2, |p| {
+        let (body, tab, _) = layout.shape_terms(p);
+        if body.min(tab) > SHORTCUT_VOXELS * voxel {
+            return f64::NAN;
+        }
+        // Beyond the band only the side matters: the repair finds it.
+        bvh.signed_distance(p, band_m).unwrap_or(f64::INFINITY)
     })?;
+    let repaired = crate::sign_repair::repair_signs(&mut skin.values, skin.dims, voxel, band_m);
+    if repaired > 0 {
+        tracing::debug!(repaired, "skin distance signs repaired");
+    }
+    let mut grid = skin.clone();
+    let [nx, ny, _] = grid.dims;
+    grid.values.par_iter_mut().enumerate().for_each(|(i, v)| {
+        let p = skin.position(i % nx, (i / nx) % ny, i / (nx * ny));
+        *v = layout.value(&p, voxel, *v as f64) as f32;
+    });
     let seed = deepest_inside(&grid)
         .ok_or_else(|| EarplugError::EmptySolid("no sample lies inside the plug".into()))?;
     let kept = grid.keep_component(&seed);

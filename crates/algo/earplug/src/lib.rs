@@ -13,6 +13,7 @@
 //! | [`bvh`] | [`TriangleBvh`]: closest point, pseudonormal signed distance and ray hits on a triangle mesh |
 //! | [`closest_point_triangle`] | closest point on one triangle and its feature |
 //! | [`sdf_grid`] | [`SdfGrid`]: dense sampling, connected-component selection, marching-cubes extraction |
+//! | [`sign_repair`] | [`sign_repair::repair_signs`]: majority signs over the far-from-surface components of a distance grid |
 //! | [`orientation`] | [`orientation::orient_consistently`]: repairs wrongly wound triangles of the ear model |
 //! | [`primitives`] | capsule, cylinder, box and half-space distances |
 //! | [`wall_thickness`] | inward ray-cast wall thickness |
@@ -28,6 +29,7 @@ pub mod mould;
 pub mod orientation;
 pub mod primitives;
 pub mod sdf_grid;
+pub mod sign_repair;
 pub mod wall_thickness;
 
 pub use anatomy::{EarAnatomy, EarHint, detect_anatomy};

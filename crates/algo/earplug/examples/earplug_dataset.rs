@@ -1,0 +1,216 @@
+//! The earplug (and its mould) on every distinct simulated ear, measured
+//! against the true skin; or on one reconstructed ear model.
+//!
+//! ```sh
+//! # all 24 ears (12 subjects x L/R) of the 96-recording dataset, plug built from the true surface:
+//! cargo run --release -p f2e_earplug --example earplug_dataset
+//! # ... and the mould of each plug:
+//! cargo run --release -p f2e_earplug --example earplug_dataset -- --mould
+//! # a few: --subjects 1,2 --sides L
+//! # a reconstructed ear model (e.g. from `fit2ear demo --out /tmp/demo-ep`), measured on the true surface:
+//! cargo run --release -p f2e_earplug --example earplug_dataset -- \
+//!     --ear /tmp/demo-ep/result/ear.ply --truth /tmp/demo-ep/sim01_R_R_F/groundtruth/surface.ply \
+//!     --subjects 1 --sides R --card
+//! ```
+//!
+//! Per ear: time, volume, canal length, smallest wall, the skin-contact fit
+//! to the true surface plus the allowance (target ±0.1 mm), the deepest
+//! penetration of the true skin beyond the allowance (target ≤ 0, with the
+//! mesh-sampling tolerance) and where it is; with `--mould`, the undercut
+//! left (target depth ≤ 0.2 mm), cavity vs plug volume (target 1 %), the
+//! measured key clearance and the halves' checks. Then the worst case.
+#![allow(clippy::unwrap_used)]
+
+#[path = "../tests/common/sim_ear.rs"]
+mod sim_ear;
+
+use std::time::Instant;
+
+use f2e_earplug::orientation::orient_consistently;
+use f2e_earplug::{
+    EarplugConfig, EarplugResult, MouldConfig, TriangleBvh, build_earplug, build_mould,
+    detect_anatomy,
+};
+use f2e_geom::Vec3;
+use f2e_io::Side;
+
+struct Args {
+    subjects: Vec<usize>,
+    sides: Vec<Side>,
+    mould: bool,
+    ear: Option<std::path::PathBuf>,
+    truth: Option<std::path::PathBuf>,
+    card: bool,
+}
+
+fn parse() -> Args {
+    let mut a = Args {
+        subjects: (1..=12).collect(),
+        sides: vec![Side::Left, Side::Right],
+        mould: false,
+        ear: None,
+        truth: None,
+        card: false,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(flag) = it.next() {
+        match flag.as_str() {
+            "--mould" => a.mould = true,
+            "--card" => a.card = true,
+            "--subjects" => {
+                a.subjects = it
+                    .next()
+                    .unwrap()
+                    .split(',')
+                    .map(|s| s.parse().unwrap())
+                    .collect()
+            }
+            "--sides" => {
+                a.sides = it
+                    .next()
+                    .unwrap()
+                    .split(',')
+                    .map(|s| if s == "L" { Side::Left } else { Side::Right })
+                    .collect()
+            }
+            "--ear" => a.ear = it.next().map(Into::into),
+            "--truth" => a.truth = it.next().map(Into::into),
+            other => panic!("unknown argument {other}"),
+        }
+    }
+    a
+}
+
+/// Where `p` is relative to the plug's anatomy: height over the faceplate,
+/// depth along the canal axis and distance from it, mm.
+fn locate(plug: &EarplugResult, p: &Vec3) -> String {
+    let a = &plug.anatomy;
+    let h = (p - a.concha_center).dot(&a.outward);
+    let t = (p - a.canal_entrance).dot(&a.canal_axis);
+    let r = ((p - a.canal_entrance) - a.canal_axis * t).norm();
+    format!("face{:+.1} canal{:+.1}/r{:.1}", h * 1e3, t * 1e3, r * 1e3)
+}
+
+#[derive(Default)]
+struct Worst {
+    contact_max_m: f64,
+    penetration_m: f64,
+    penetration_label: String,
+    undercut_depth_m: f64,
+    undercut_area_m2: f64,
+    cavity_error: f64,
+    key_error_m: f64,
+    failures: usize,
+}
+
+fn main() {
+    let args = parse();
+    let config = EarplugConfig::default();
+    let mould_config = MouldConfig::default();
+    let mut worst = Worst::default();
+    println!(
+        "| ear | plug s | volume mm³ | canal mm | wall mm | contact n | fit p99 mm | fit max mm | penetration mm | at |{}",
+        if args.mould {
+            " mould s | undercut mm² | undercut depth mm | cavity err % | key gap mm | halves solid |"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "|---|---|---|---|---|---|---|---|---|---|{}",
+        if args.mould {
+            "---|---|---|---|---|---|"
+        } else {
+            ""
+        }
+    );
+    for &subject in &args.subjects {
+        for &side in &args.sides {
+            let ear = sim_ear::sim_ear(subject, side, args.card);
+            // The mesh the plug is built from, and the one it is measured on.
+            let (input, truth_mesh, label) = match (&args.ear, &args.truth) {
+                (Some(e), Some(t)) => (
+                    f2e_io::read_ply_mesh(e).unwrap(),
+                    f2e_io::read_ply_mesh(t).unwrap(),
+                    format!("{} (reconstructed)", ear.label),
+                ),
+                _ => (ear.mesh.clone(), ear.mesh.clone(), ear.label.clone()),
+            };
+            let t0 = Instant::now();
+            let plug = detect_anatomy(&input, Some(&ear.hint))
+                .and_then(|a| build_earplug(&input, &a, &config));
+            let plug_s = t0.elapsed().as_secs_f64();
+            let plug = match plug {
+                Ok(p) => p,
+                Err(e) => {
+                    println!("| {label} | FAILED: {e} |");
+                    worst.failures += 1;
+                    continue;
+                }
+            };
+            let truth = TriangleBvh::new(&orient_consistently(&truth_mesh).0);
+            let fit =
+                sim_ear::measure_fit(&plug, config.fit_allowance_m, &truth, &|p| ear.in_tissue(p));
+            let at = locate(&plug, &fit.penetration_at);
+            print!(
+                "| {label} | {plug_s:.1} | {:.0} | {:.2} | {:.2} | {} | {:.3} | {:.3} | {:.3} | {at} |",
+                plug.volume_m3 * 1e9,
+                plug.canal_length_m * 1e3,
+                plug.min_wall_thickness_m * 1e3,
+                fit.contact_count,
+                fit.contact_p99_m * 1e3,
+                fit.contact_max_m * 1e3,
+                fit.penetration_m * 1e3,
+            );
+            worst.contact_max_m = worst.contact_max_m.max(fit.contact_max_m);
+            if fit.penetration_m > worst.penetration_m || worst.penetration_label.is_empty() {
+                worst.penetration_m = fit.penetration_m;
+                worst.penetration_label = format!("{label} at {at}");
+            }
+            if args.mould {
+                let t0 = Instant::now();
+                match build_mould(&plug.mesh, &mould_config) {
+                    Ok(m) => {
+                        let key_err =
+                            (m.key_clearance_measured_m - mould_config.key_clearance_m).abs();
+                        print!(
+                            " {:.1} | {:.2} | {:.3} | {:.3} | {:.3} | {} |",
+                            t0.elapsed().as_secs_f64(),
+                            m.undercut_area_m2 * 1e6,
+                            m.max_undercut_depth_m * 1e3,
+                            m.cavity_volume_error * 100.0,
+                            m.key_clearance_measured_m * 1e3,
+                            m.checks_a.is_solid() && m.checks_b.is_solid()
+                        );
+                        worst.undercut_depth_m = worst.undercut_depth_m.max(m.max_undercut_depth_m);
+                        worst.undercut_area_m2 = worst.undercut_area_m2.max(m.undercut_area_m2);
+                        worst.cavity_error = worst.cavity_error.max(m.cavity_volume_error);
+                        worst.key_error_m = worst.key_error_m.max(key_err);
+                    }
+                    Err(e) => {
+                        print!(" FAILED: {e} |");
+                        worst.failures += 1;
+                    }
+                }
+            }
+            println!();
+        }
+    }
+    println!();
+    println!(
+        "worst: skin-contact fit {:.3} mm (target 0.1), penetration beyond the allowance {:.3} mm ({}), failures {}",
+        worst.contact_max_m * 1e3,
+        worst.penetration_m * 1e3,
+        worst.penetration_label,
+        worst.failures
+    );
+    if args.mould {
+        println!(
+            "worst mould: undercut depth {:.3} mm (target 0.2), undercut area {:.2} mm², cavity error {:.3} % (target 1), key clearance error {:.3} mm",
+            worst.undercut_depth_m * 1e3,
+            worst.undercut_area_m2 * 1e6,
+            worst.cavity_error * 100.0,
+            worst.key_error_m * 1e3
+        );
+    }
+}

@@ -1,0 +1,159 @@
+//! Simulated ears and an independent measure of a plug against the true skin,
+//! shared by `tests/earplug_sim.rs` and `examples/earplug_dataset.rs`.
+//!
+//! The simulator's surface is a soup of trimmed pieces (head skin, helix and
+//! canal tubes) with seams, where a mesh-based inside/outside test is
+//! unreliable. The side here comes from the closed-form ear instead (below
+//! the skin height field and outside the canal lumen, or inside the helix
+//! tube, mirroring how `f2e_sim::head_mesh` trims the pieces); the distance
+//! is the exact unsigned distance to the true mesh.
+#![allow(dead_code, clippy::unwrap_used)]
+
+use f2e_earplug::{EarHint, EarplugResult, TriangleBvh};
+use f2e_geom::{TriangleMesh, Vec3};
+use f2e_io::Side;
+use f2e_sim::config::SimConfig;
+use f2e_sim::ear_shape::EarGeometry;
+use f2e_sim::scene::Scene;
+use rayon::prelude::*;
+
+/// Crop radius around the ear centre (test-side; the product gets the ear model).
+pub const CROP_M: f64 = 0.045;
+
+/// One simulated ear: the true surface (cropped), the closed-form geometry, landmarks.
+pub struct SimEar {
+    /// Label like `sim02 L`.
+    pub label: String,
+    /// The true surface around the ear, world frame, metres.
+    pub mesh: TriangleMesh,
+    /// The scene it came from.
+    pub scene: Scene,
+    /// The closed-form ear.
+    pub geom: EarGeometry,
+    /// A deliberately rough hint: 4 mm off, outward tilted by ~8 degrees.
+    pub hint: EarHint,
+    canal: Vec<(Vec3, f64)>,
+    helix: Vec<(Vec3, f64)>,
+}
+
+/// The ear of `subject` (1-based, `simNN`) on `side`; card and capture do not change it.
+pub fn sim_ear(subject: usize, side: Side, card: bool) -> SimEar {
+    let cfg = SimConfig {
+        subject: format!("sim{subject:02}"),
+        side,
+        feature_card: card,
+        ..SimConfig::default()
+    };
+    let scene = f2e_sim::subject::build_scene(&cfg);
+    let geom = EarGeometry::new(&f2e_sim::subject::ear_shape(&cfg));
+    let lm = scene.landmarks;
+    let keep = |p: &Vec3| (p - lm.ear_center).norm() < CROP_M;
+    let mut mesh = scene.mesh.clone();
+    mesh.normals = None;
+    mesh.triangles
+        .retain(|t| t.iter().all(|&i| keep(&mesh.vertices[i as usize])));
+    let hint = EarHint {
+        ear_center: lm.ear_center + lm.ear_forward * 0.004,
+        outward: (lm.ear_outward + lm.ear_up * 0.14).normalize(),
+    };
+    let canal = geom
+        .canal_centerline(600)
+        .iter()
+        .map(|(c, r, _)| (*c, *r))
+        .collect();
+    let helix = geom.helix_centerline(800);
+    SimEar {
+        label: format!(
+            "sim{subject:02} {}",
+            if side == Side::Left { "L" } else { "R" }
+        ),
+        mesh,
+        scene,
+        geom,
+        hint,
+        canal,
+        helix,
+    }
+}
+
+/// Distance to a polyline with radii, minus the radius (negative inside the tube).
+fn clearance(q: &Vec3, line: &[(Vec3, f64)]) -> f64 {
+    let mut best = f64::INFINITY;
+    for w in line.windows(2) {
+        let ((a, ra), (b, rb)) = (w[0], w[1]);
+        let ab = b - a;
+        let s = ((q - a).dot(&ab) / ab.norm_squared().max(1e-30)).clamp(0.0, 1.0);
+        best = best.min((a + ab * s - q).norm() - (ra + (rb - ra) * s));
+    }
+    best
+}
+
+impl SimEar {
+    /// Whether the world point `p` is inside the tissue (closed form).
+    pub fn in_tissue(&self, p: &Vec3) -> bool {
+        let q = self.scene.world_to_ear(p);
+        let below = q.z < self.geom.skin_z(q.x, q.y);
+        let lumen = q.z < self.geom.canal_entrance.z + 0.0015 && clearance(&q, &self.canal) < 0.0;
+        (below && !lumen) || (q.z > 0.0 && clearance(&q, &self.helix) < 0.0)
+    }
+}
+
+/// A plug measured against the true skin.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TruthFit {
+    /// Largest |true signed distance + allowance| over skin-contact vertices, m.
+    pub contact_max_m: f64,
+    /// 99th percentile of the same, m.
+    pub contact_p99_m: f64,
+    /// Skin-contact vertices measured.
+    pub contact_count: usize,
+    /// Deepest penetration of the true skin beyond the allowance, any vertex, m (negative: none).
+    pub penetration_m: f64,
+    /// Where the deepest penetration is.
+    pub penetration_at: Vec3,
+}
+
+/// Measures `plug` (built with `fit_m`) against the true surface `truth` with
+/// the side test `in_tissue`: true signed distance = ± unsigned distance to
+/// `truth`, negative in the tissue.
+pub fn measure_fit(
+    plug: &EarplugResult,
+    fit_m: f64,
+    truth: &TriangleBvh,
+    in_tissue: &(impl Fn(&Vec3) -> bool + Sync),
+) -> TruthFit {
+    let sd: Vec<f64> = plug
+        .mesh
+        .vertices
+        .par_iter()
+        .map(|v| {
+            let d = truth
+                .closest_point(v, f64::INFINITY)
+                .map_or(f64::INFINITY, |h| h.distance_sq.sqrt());
+            if in_tissue(v) { -d } else { d }
+        })
+        .collect();
+    let mut contact: Vec<f64> = sd
+        .iter()
+        .zip(&plug.skin_contact)
+        .filter(|(_, c)| **c)
+        .map(|(d, _)| (d + fit_m).abs())
+        .collect();
+    contact.sort_by(f64::total_cmp);
+    let (worst, at) = sd
+        .iter()
+        .zip(&plug.mesh.vertices)
+        .map(|(d, v)| (-d - fit_m, *v))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .unwrap_or((f64::NEG_INFINITY, Vec3::zeros()));
+    TruthFit {
+        contact_max_m: contact.last().copied().unwrap_or(0.0),
+        contact_p99_m: contact
+            .get(contact.len() * 99 / 100)
+            .copied()
+            .unwrap_or(0.0),
+        contact_count: contact.len(),
+        penetration_m: worst,
+        penetration_at: at,
+    }
+}
