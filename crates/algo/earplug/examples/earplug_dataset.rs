@@ -6,7 +6,7 @@
 //! cargo run --release -p f2e_earplug --example earplug_dataset
 //! # ... and the mould of each plug:
 //! cargo run --release -p f2e_earplug --example earplug_dataset -- --mould
-//! # a few: --subjects 1,2 --sides L
+//! # a few: --subjects 1,2 --sides L; other plugs: --vent-mm 0 (solid), --no-tab
 //! # a reconstructed ear model (e.g. from `fit2ear demo --out /tmp/demo-ep`), measured on the true surface:
 //! cargo run --release -p f2e_earplug --example earplug_dataset -- \
 //!     --ear /tmp/demo-ep/result/ear.ply --truth /tmp/demo-ep/sim01_R_R_F/groundtruth/surface.ply \
@@ -41,6 +41,8 @@ struct Args {
     ear: Option<std::path::PathBuf>,
     truth: Option<std::path::PathBuf>,
     card: bool,
+    vent_mm: Option<f64>,
+    pull_tab: bool,
 }
 
 fn parse() -> Args {
@@ -51,12 +53,16 @@ fn parse() -> Args {
         ear: None,
         truth: None,
         card: false,
+        vent_mm: None,
+        pull_tab: true,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
         match flag.as_str() {
             "--mould" => a.mould = true,
             "--card" => a.card = true,
+            "--no-tab" => a.pull_tab = false,
+            "--vent-mm" => a.vent_mm = it.next().map(|s| s.parse().unwrap()),
             "--subjects" => {
                 a.subjects = it
                     .next()
@@ -105,11 +111,17 @@ struct Worst {
 
 fn main() {
     let args = parse();
-    let config = EarplugConfig::default();
+    let mut config = EarplugConfig {
+        pull_tab: args.pull_tab,
+        ..EarplugConfig::default()
+    };
+    if let Some(v) = args.vent_mm {
+        config.vent_diameter_m = (v > 0.0).then_some(v * 1e-3);
+    }
     let mould_config = MouldConfig::default();
     let mut worst = Worst::default();
     println!(
-        "| ear | plug s | volume mm³ | canal mm | wall mm | contact n | fit p99 mm | fit max mm | penetration mm | at |{}",
+        "| ear | plug s | volume mm³ | canal mm | wall mm | contact n | fit p99 mm | fit max mm | fit max closed-form side mm | penetration mm | at |{}",
         if args.mould {
             " mould s | undercut mm² | undercut depth mm | cavity err % | key gap mm | halves solid |"
         } else {
@@ -117,7 +129,7 @@ fn main() {
         }
     );
     println!(
-        "|---|---|---|---|---|---|---|---|---|---|{}",
+        "|---|---|---|---|---|---|---|---|---|---|---|{}",
         if args.mould {
             "---|---|---|---|---|---|"
         } else {
@@ -151,15 +163,20 @@ fn main() {
             let truth = TriangleBvh::new(&orient_consistently(&truth_mesh).0);
             let fit =
                 sim_ear::measure_fit(&plug, config.fit_allowance_m, &truth, &|p| ear.in_tissue(p));
-            let at = locate(&plug, &fit.penetration_at);
+            let at = format!(
+                "{} (fit worst {})",
+                locate(&plug, &fit.penetration_at),
+                locate(&plug, &fit.contact_at)
+            );
             print!(
-                "| {label} | {plug_s:.1} | {:.0} | {:.2} | {:.2} | {} | {:.3} | {:.3} | {:.3} | {at} |",
+                "| {label} | {plug_s:.1} | {:.0} | {:.2} | {:.2} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {at} |",
                 plug.volume_m3 * 1e9,
                 plug.canal_length_m * 1e3,
                 plug.min_wall_thickness_m * 1e3,
                 fit.contact_count,
                 fit.contact_p99_m * 1e3,
                 fit.contact_max_m * 1e3,
+                fit.contact_closed_form_max_m * 1e3,
                 fit.penetration_m * 1e3,
             );
             worst.contact_max_m = worst.contact_max_m.max(fit.contact_max_m);

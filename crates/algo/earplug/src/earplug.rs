@@ -22,6 +22,7 @@ use crate::error::EarplugError;
 use crate::orientation::orient_consistently;
 use crate::primitives::{capped_cylinder, capsule, half_space, segment_distance};
 use crate::sdf_grid::SdfGrid;
+use crate::sign_repair::repair_signs;
 use crate::wall_thickness::wall_thickness;
 
 /// Samples whose skin-free terms are this many voxels outside skip the skin query.
@@ -30,6 +31,10 @@ const SHORTCUT_VOXELS: f64 = 3.0;
 /// The skin distance is exact within this many voxels (plus the allowance)
 /// and clamped beyond, where only its sign matters.
 const SKIN_BAND_VOXELS: f64 = 4.0;
+
+/// Skin samples farther than this many voxels from the skin take part in the
+/// sign repair (holes narrower than twice that do not join the two sides).
+const SIGN_FAR_VOXELS: f64 = 1.0;
 
 /// Vertices closer than this to the faceplate plane belong to its rim band.
 const FACEPLATE_RIM_BAND_M: f64 = 1e-3;
@@ -350,12 +355,19 @@ pub fn build_earplug(
         // Beyond the band only the side matters: the repair finds it.
         bvh.signed_distance(p, band_m).unwrap_or(f64::INFINITY)
     })?;
-    let repaired = crate::sign_repair::repair_signs(&mut skin.values, skin.dims, voxel, band_m);
-    if repaired > 0 {
-        tracing::debug!(repaired, "skin distance signs repaired");
+    let repair = repair_signs(&mut skin.values, skin.dims, SIGN_FAR_VOXELS * voxel, band_m);
+    let [nx, ny, _] = skin.dims;
+    for &i in &repair.unresolved {
+        let p = skin.position(i % nx, (i / nx) % ny, i / (nx * ny));
+        let side = bvh.signed_distance(&p, f64::INFINITY).unwrap_or(band_m);
+        skin.values[i] = band_m.copysign(side) as f32;
     }
+    tracing::debug!(
+        flipped = repair.flipped,
+        unresolved = repair.unresolved.len(),
+        "skin distance signs repaired"
+    );
     let mut grid = skin.clone();
-    let [nx, ny, _] = grid.dims;
     grid.values.par_iter_mut().enumerate().for_each(|(i, v)| {
         let p = skin.position(i % nx, (i / nx) % ny, i / (nx * ny));
         *v = layout.value(&p, voxel, *v as f64) as f32;

@@ -29,6 +29,10 @@ use crate::bvh::TriangleBvh;
 use crate::error::EarplugError;
 use crate::primitives::{aabb, capped_cylinder};
 use crate::sdf_grid::SdfGrid;
+use crate::sign_repair::repair_signs;
+
+/// The plug's distance is exact within this many voxels of its surface.
+const PLUG_BAND_VOXELS: f64 = 3.0;
 
 /// Mould settings. All lengths in metres.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -214,7 +218,6 @@ pub fn build_mould(plug: &TriangleMesh, config: &MouldConfig) -> Result<MouldRes
         .collect();
     let reach = (hi - lo).norm();
     let fields = Fields {
-        plug: &local_bvh,
         cols: &cols,
         lo,
         hi,
@@ -229,18 +232,36 @@ pub fn build_mould(plug: &TriangleMesh, config: &MouldConfig) -> Result<MouldRes
             .map(|v| (v - sprue_dir_local * 0.3e-3, v + sprue_dir_local * reach))
             .collect(),
     };
-    let sample = |half: Half, bare: bool| {
-        SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| {
-            fields.value(p, half, bare)
-        })
-    };
-    let mut grid_a = sample(Half::A, false)?;
-    let mut grid_b = sample(Half::B, false)?;
-    let half_a_local = grid_a.extract()?;
-    let half_b_local = grid_b.extract()?;
+    // The plug's distance, sampled once for all four fields: exact within a
+    // band (all marching cubes needs), beyond it only the side, from the
+    // sign repair (the plug is closed, so components are one-sided).
+    let band_m = PLUG_BAND_VOXELS * config.voxel_size_m;
+    let mut plug_sd = SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| {
+        local_bvh
+            .signed_distance(p, band_m)
+            .unwrap_or(f64::INFINITY)
+    })?;
+    let repair = repair_signs(
+        &mut plug_sd.values,
+        plug_sd.dims,
+        0.5 * config.voxel_size_m,
+        band_m,
+    );
+    let [nx, ny, _] = plug_sd.dims;
+    for &i in &repair.unresolved {
+        let p = plug_sd.position(i % nx, (i / nx) % ny, i / (nx * ny));
+        let side = local_bvh
+            .signed_distance(&p, f64::INFINITY)
+            .unwrap_or(band_m);
+        plug_sd.values[i] = band_m.copysign(side) as f32;
+    }
+    let sample =
+        |half: Half, bare: bool| plug_sd.map(|p, plug| fields.value(p, half, bare, plug as f64));
+    let half_a_local = sample(Half::A, false).extract()?;
+    let half_b_local = sample(Half::B, false).extract()?;
     // The cavity is measured on the bare halves (the sprue and vents open it).
-    let bare_a = sample(Half::A, true)?.extract()?;
-    let bare_b = sample(Half::B, true)?.extract()?;
+    let bare_a = sample(Half::A, true).extract()?;
+    let bare_b = sample(Half::B, true).extract()?;
     // The block extracted on the same grid has the same chamfered block edges.
     let block_mc =
         SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| aabb(p, &lo, &hi))?.extract()?;
@@ -293,7 +314,6 @@ enum Half {
 
 /// The pieces of the mould field, in the mould frame.
 struct Fields<'a> {
-    plug: &'a TriangleBvh,
     cols: &'a Columns,
     lo: Vec3,
     hi: Vec3,
@@ -304,7 +324,7 @@ struct Fields<'a> {
 }
 
 impl Fields<'_> {
-    fn value(&self, p: &Vec3, half: Half, bare: bool) -> f64 {
+    fn value(&self, p: &Vec3, half: Half, bare: bool, plug: f64) -> f64 {
         let block = aabb(p, &self.lo, &self.hi);
         let below = p.z - self.cols.parting_height(p.x, p.y);
         let side = if half == Half::A { below } else { -below };
@@ -337,10 +357,6 @@ impl Fields<'_> {
                 v = v.max(-capped_cylinder(p, a, b, 0.5 * c.vent_diameter_m));
             }
         }
-        let plug = self
-            .plug
-            .signed_distance(p, f64::INFINITY)
-            .unwrap_or(f64::INFINITY);
         v.max(-plug)
     }
 }

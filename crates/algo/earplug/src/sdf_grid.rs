@@ -67,6 +67,23 @@ impl SdfGrid {
         })
     }
 
+    /// A grid with the same layout whose samples are `f(position, own sample)`.
+    pub fn map(&self, f: impl Fn(&Vec3, f32) -> f64 + Sync) -> Self {
+        let [nx, ny, _] = self.dims;
+        let values = self
+            .values
+            .par_iter()
+            .enumerate()
+            .map(|(i, &v)| f(&self.position(i % nx, (i / nx) % ny, i / (nx * ny)), v) as f32)
+            .collect();
+        Self {
+            dims: self.dims,
+            origin: self.origin,
+            voxel_size_m: self.voxel_size_m,
+            values,
+        }
+    }
+
     /// Position of sample `(x, y, z)`.
     pub fn position(&self, x: usize, y: usize, z: usize) -> Vec3 {
         self.origin + Vec3::new(x as f64, y as f64, z as f64) * self.voxel_size_m

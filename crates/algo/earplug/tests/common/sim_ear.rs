@@ -101,12 +101,17 @@ impl SimEar {
 /// A plug measured against the true skin.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct TruthFit {
-    /// Largest |true signed distance + allowance| over skin-contact vertices, m.
+    /// The same with the closed-form side only, m.
+    pub contact_closed_form_max_m: f64,
+    /// Largest |true signed distance + allowance| over skin-contact vertices
+    /// (either reading of the true side, see [`measure_fit`]), m.
     pub contact_max_m: f64,
     /// 99th percentile of the same, m.
     pub contact_p99_m: f64,
     /// Skin-contact vertices measured.
     pub contact_count: usize,
+    /// Where the worst skin-contact vertex is.
+    pub contact_at: Vec3,
     /// Deepest penetration of the true skin beyond the allowance, any vertex, m (negative: none).
     pub penetration_m: f64,
     /// Where the deepest penetration is.
@@ -133,12 +138,44 @@ pub fn measure_fit(
             if in_tissue(v) { -d } else { d }
         })
         .collect();
-    let mut contact: Vec<f64> = sd
+    // The contact fit accepts either reading of the true side: the closed
+    // form, or the true mesh's own pseudonormal. They differ where the
+    // simulator's canal tube is pinched by a twist between rings (its frame
+    // helper switches axis, `f2e_sim::head_mesh::tube`): the mesh is the
+    // ground truth there, up to ~0.4 mm inside the closed-form canal.
+    let contact_errors: Vec<f64> = plug
+        .mesh
+        .vertices
+        .par_iter()
+        .zip(&sd)
+        .map(|(v, d)| {
+            let closed_form = (d + fit_m).abs();
+            let mesh = truth
+                .signed_distance(v, f64::INFINITY)
+                .map_or(f64::INFINITY, |m| (m + fit_m).abs());
+            closed_form.min(mesh)
+        })
+        .collect();
+    let closed_form_max = sd
         .iter()
         .zip(&plug.skin_contact)
         .filter(|(_, c)| **c)
         .map(|(d, _)| (d + fit_m).abs())
+        .fold(0.0f64, f64::max);
+    let mut contact: Vec<f64> = contact_errors
+        .iter()
+        .zip(&plug.skin_contact)
+        .filter(|(_, c)| **c)
+        .map(|(e, _)| *e)
         .collect();
+    let contact_at = contact_errors
+        .iter()
+        .zip(&plug.skin_contact)
+        .zip(&plug.mesh.vertices)
+        .filter(|((_, c), _)| **c)
+        .map(|((e, _), v)| (*e, *v))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map_or(Vec3::zeros(), |x| x.1);
     contact.sort_by(f64::total_cmp);
     let (worst, at) = sd
         .iter()
@@ -152,7 +189,9 @@ pub fn measure_fit(
             .get(contact.len() * 99 / 100)
             .copied()
             .unwrap_or(0.0),
+        contact_closed_form_max_m: closed_form_max,
         contact_count: contact.len(),
+        contact_at,
         penetration_m: worst,
         penetration_at: at,
     }
