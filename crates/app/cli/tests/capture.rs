@@ -57,10 +57,16 @@ fn make_recording(dir: &Path, frames: u32) {
 
 /// Starts the server binary and returns it with its stdout lines up to `token:`.
 fn serve(data: &Path, port: u16) -> (Child, Vec<String>) {
+    serve_with(data, port, &[])
+}
+
+/// [`serve`] with more arguments.
+fn serve_with(data: &Path, port: u16, extra: &[&str]) -> (Child, Vec<String>) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_fit2ear"))
         .args(["capture", "serve", "--data"])
         .arg(data)
         .args(["--bind", &format!("127.0.0.1:{port}"), "--token", TOKEN])
+        .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -229,5 +235,111 @@ fn sigkill_mid_scan_keeps_acknowledged_frames() {
         );
     } else {
         assert!(info.status.success(), "fit2ear info failed: {stderr}");
+    }
+}
+
+/// Kills a child process this test started when dropped.
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[test]
+fn robot_sim_runs_the_planned_sweep_and_info_reads_its_joints() {
+    let root = TempDir::new();
+    let src = root.path().join("A1_L_R"); // a robot scan; the server logs the arm
+    make_recording(&src, 10);
+    let robot_port = free_port();
+    let mut sim = Command::new(env!("CARGO_BIN_EXE_fit2ear"))
+        .args(["robot-sim", "--bind", &format!("127.0.0.1:{robot_port}")])
+        .args(["--time-scale", "0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(sim.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    assert!(line.contains("listening"), "{line}");
+    let _sim = Killed(sim);
+
+    // The default planned arc, 0.5 s at 20 Hz: 11 waypoints.
+    let config_path = root.path().join("serve.toml");
+    std::fs::write(
+        &config_path,
+        "[trajectory]\nduration_s = 0.5\nsample_rate_hz = 20.0\nreturn_home = false\n",
+    )
+    .unwrap();
+    let data = root.path().join("data");
+    let port = free_port();
+    let robot_addr = format!("127.0.0.1:{robot_port}");
+    let (server, lines) = serve_with(
+        &data,
+        port,
+        &[
+            "--robot",
+            &robot_addr,
+            "--config",
+            config_path.to_str().unwrap(),
+        ],
+    );
+    let _server = Killed(server);
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.starts_with("robot sweep: 11 waypoints") && l.contains("130")),
+        "{lines:?}"
+    );
+
+    // Paced at 1x: the 1 s recording outlasts the 0.5 s sweep.
+    let replay = f2e_capture::replay_recording(
+        &src,
+        &format!("http://127.0.0.1:{port}"),
+        TOKEN,
+        &f2e_capture::ReplayConfig {
+            timeout_s: 10.0,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(replay.frames_acked, 10);
+
+    let scan = data.join("A1_L_R");
+    let info = Command::new(env!("CARGO_BIN_EXE_fit2ear"))
+        .arg("info")
+        .arg(&scan)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        info.status.success(),
+        "fit2ear info: {}",
+        String::from_utf8_lossy(&info.stderr)
+    );
+    let facts: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(facts["frames"], 10, "{facts}");
+    assert_eq!(facts["joint_samples"], 11, "{facts}");
+
+    // The arm was sent the planned waypoints, and joints.txt holds them.
+    let planned = f2e_niryo::ScanTrajectoryConfig {
+        duration_s: 0.5,
+        sample_rate_hz: 20.0,
+        return_home: false,
+        ..Default::default()
+    }
+    .waypoints()
+    .unwrap();
+    let rec = f2e_io::read_recording(&scan, &f2e_io::ReadOptions::default()).unwrap();
+    let joints = rec.joints.unwrap();
+    assert_eq!(joints.len(), planned.len());
+    for (got, want) in joints.iter().zip(&planned) {
+        for (a, b) in got.joints_rad.iter().zip(want) {
+            assert!((a - b).abs() < 1e-9, "{:?} vs {want:?}", got.joints_rad);
+        }
     }
 }

@@ -40,7 +40,8 @@ pub struct ServeArgs {
     /// The arm's TCP address (a Ned, or `fit2ear robot-sim`); robot scans then run the sweep.
     #[arg(long, value_name = "HOST:PORT")]
     pub robot: Option<String>,
-    /// TOML file with a `[capture]` table (CaptureConfig) and/or a `[trajectory]` table (ScanTrajectoryConfig).
+    /// TOML file with a `[capture]` table (CaptureConfig) and/or a `[trajectory]` table
+    /// (ScanTrajectoryConfig; its `[trajectory.sweep]` table is the planned arc's geometry).
     #[arg(long)]
     pub config: Option<PathBuf>,
 }
@@ -97,6 +98,27 @@ fn serve(a: ServeArgs) -> anyhow::Result<()> {
     file.trajectory
         .validate()
         .context("the [trajectory] table")?;
+    if a.robot.is_some() {
+        // Plan now, so an unreachable sweep stops the server before any scan.
+        let waypoints = file
+            .trajectory
+            .waypoints()
+            .context("planning the robot sweep ([trajectory] table)")?;
+        let how = if file.trajectory.keyframes_rad.is_empty() {
+            let s = &file.trajectory.sweep;
+            format!(
+                "a {}° arc at {} m around the ear at {:?} m in the {} base frame",
+                s.arc_deg, s.distance_m, s.ear_centre_in_base_m, s.robot_model
+            )
+        } else {
+            format!("{} joint keyframes", file.trajectory.keyframes_rad.len())
+        };
+        println!(
+            "robot sweep: {} waypoints over {} s, {how}",
+            waypoints.len(),
+            file.trajectory.duration_s
+        );
+    }
     let options = f2e_capture::ServeOptions {
         data_dir: a.data,
         bind: a.bind,
