@@ -2,13 +2,18 @@
 # Load benchmark: 4 replay "phones" stream 640x480 frames at 10 Hz for 60 s to
 # one capture server on loopback. Prints frames sent/stored/lost, MB/s and
 # the server's peak RSS. Usage: bench/capture/load.sh [seconds]
+# (F2E_BIN=path/to/fit2ear uses that binary instead of building one.)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SECONDS_RUN=${1:-60}
 PY=${F2E_PYTHON:-bench/.venv/bin/python}
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-target}
-cargo build --release -p fit2ear >/dev/null
-BIN=$CARGO_TARGET_DIR/release/fit2ear
+if [ -n "${F2E_BIN:-}" ]; then
+  BIN=$F2E_BIN
+else
+  cargo build --release -p fit2ear >/dev/null
+  BIN=$CARGO_TARGET_DIR/release/fit2ear
+fi
 WORK=$(mktemp -d)
 trap 'kill $SERVER 2>/dev/null || true; rm -rf "$WORK"' EXIT
 "$PY" bench/capture/make_source.py "$WORK/SRC_L_H"
