@@ -187,8 +187,20 @@ async fn begin_scan(
     let meta = scan_meta.map.clone();
     let data_dir = app.data_dir.clone();
     let writer = tokio::task::spawn_blocking(move || -> Result<ScanWriter, CaptureError> {
-        let dir = name.free_folder(&data_dir)?;
-        ScanWriter::create(&dir, &meta)
+        // Two phones starting the same name at once: the loser of the
+        // create_dir race takes the next free suffix.
+        let mut attempts = 0;
+        loop {
+            let dir = name.free_folder(&data_dir)?;
+            match ScanWriter::create(&dir, &meta) {
+                Err(CaptureError::Io { source, .. })
+                    if source.kind() == std::io::ErrorKind::AlreadyExists && attempts < 16 =>
+                {
+                    attempts += 1;
+                }
+                r => return r,
+            }
+        }
     })
     .await
     .map_err(|e| CaptureError::Protocol(format!("storage task failed: {e}")))??;

@@ -407,6 +407,19 @@ mod tests {
     }
 
     #[test]
+    fn an_existing_folder_is_never_reused() {
+        // The server's retry on a name race relies on this error kind.
+        let root = tempfile::tempdir().expect("tempdir");
+        let dir = root.path().join("P_L_H");
+        let _first = ScanWriter::create(&dir, &serde_json::Map::new()).expect("create");
+        let second = ScanWriter::create(&dir, &serde_json::Map::new());
+        assert!(matches!(
+            second,
+            Err(CaptureError::Io { ref source, .. }) if source.kind() == std::io::ErrorKind::AlreadyExists
+        ));
+    }
+
+    #[test]
     fn recovery_trims_torn_rows_and_keeps_the_scan_incomplete() {
         let root = tempfile::tempdir().expect("tempdir");
         let dir = root.path().join("P_L_H");
