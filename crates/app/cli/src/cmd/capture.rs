@@ -113,11 +113,26 @@ fn serve(a: ServeArgs) -> anyhow::Result<()> {
         } else {
             format!("{} joint keyframes", file.trajectory.keyframes_rad.len())
         };
+        // The fastest joint between waypoints, against the arm's limits.
+        let vmax = file.trajectory.sweep.model()?.max_joint_velocity_radps();
+        let peak = waypoints
+            .windows(2)
+            .flat_map(|w| (0..6).map(move |j| (w[1][j] - w[0][j]).abs() / vmax[j]))
+            .fold(0.0, f64::max)
+            * file.trajectory.sample_rate_hz;
         println!(
-            "robot sweep: {} waypoints over {} s, {how}",
+            "robot sweep: {} waypoints over {} s, {how}; fastest joint at {:.0}% of its speed limit (velocity_percent {})",
             waypoints.len(),
-            file.trajectory.duration_s
+            file.trajectory.duration_s,
+            peak * 100.0,
+            file.trajectory.velocity_percent
         );
+        if peak * 100.0 > f64::from(file.trajectory.velocity_percent) {
+            println!(
+                "warning: the sweep needs more than velocity_percent allows; the arm will fall behind the {} Hz schedule (lengthen duration_s)",
+                file.trajectory.sample_rate_hz
+            );
+        }
     }
     let options = f2e_capture::ServeOptions {
         data_dir: a.data,
