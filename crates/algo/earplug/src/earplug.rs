@@ -375,7 +375,10 @@ pub fn build_earplug(
     let seed = deepest_inside(&grid)
         .ok_or_else(|| EarplugError::EmptySolid("no sample lies inside the plug".into()))?;
     let kept = grid.keep_component(&seed);
-    tracing::debug!(dims = ?grid.dims, kept, "earplug grid");
+    // Sealed pockets (the surface soup can leave single "skin" samples in the
+    // air) would be voids in the plug.
+    let filled = grid.fill_cavities();
+    tracing::debug!(dims = ?grid.dims, kept, filled, "earplug grid");
     let mut mesh = grid.extract()?;
     let checks = check_mesh(&mesh);
     if !checks.is_solid() {

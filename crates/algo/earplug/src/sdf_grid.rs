@@ -157,6 +157,54 @@ impl SdfGrid {
         kept
     }
 
+    /// Fills enclosed cavities: outside (non-negative) samples not
+    /// 6-connected to the grid border become a small negative value. Returns
+    /// how many were filled. A printed or cast solid has no sealed voids.
+    pub fn fill_cavities(&mut self) -> usize {
+        let [nx, ny, nz] = self.dims;
+        let mut reached = vec![false; self.values.len()];
+        let mut stack = Vec::new();
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    if x == 0 || y == 0 || z == 0 || x + 1 == nx || y + 1 == ny || z + 1 == nz {
+                        let i = x + nx * (y + ny * z);
+                        if self.values[i] >= 0.0 && !reached[i] {
+                            reached[i] = true;
+                            stack.push(i);
+                        }
+                    }
+                }
+            }
+        }
+        while let Some(i) = stack.pop() {
+            let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
+            let neighbours = [
+                (x > 0).then(|| i - 1),
+                (x + 1 < nx).then(|| i + 1),
+                (y > 0).then(|| i - nx),
+                (y + 1 < ny).then(|| i + nx),
+                (z > 0).then(|| i - nx * ny),
+                (z + 1 < nz).then(|| i + nx * ny),
+            ];
+            for j in neighbours.into_iter().flatten() {
+                if !reached[j] && self.values[j] >= 0.0 {
+                    reached[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+        let tiny = -(0.5 * self.voxel_size_m) as f32;
+        let mut filled = 0;
+        for (v, r) in self.values.iter_mut().zip(&reached) {
+            if *v >= 0.0 && !r {
+                *v = tiny;
+                filled += 1;
+            }
+        }
+        filled
+    }
+
     /// The inside sample nearest to `i` within a 5-voxel cube, if any.
     fn nearest_inside(&self, i: usize) -> Option<usize> {
         let [nx, ny, nz] = self.dims;
@@ -218,5 +266,30 @@ impl SdfGrid {
             self.voxel_size_m,
             0.0,
         )?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A hollow ball (shell between radii 2 and 4 mm): the sealed void is
+    /// filled, the outside is not, and the surface becomes one component.
+    #[test]
+    fn sealed_voids_are_filled() {
+        let shell = |p: &Vec3| (p.norm() - 3e-3).abs() - 1e-3;
+        let (lo, hi) = (Vec3::repeat(-5e-3), Vec3::repeat(5e-3));
+        let mut g = SdfGrid::sample(&lo, &hi, 0.5e-3, 1, shell).unwrap();
+        let before = g.inside_count();
+        let filled = g.fill_cavities();
+        // The void is the ball of radius 2 mm: (4/3)π(2 mm)³ / (0.5 mm)³ ≈ 268 samples.
+        assert!((200..340).contains(&filled), "filled {filled}");
+        assert_eq!(g.inside_count(), before + filled);
+        let centre = g.nearest_index(&Vec3::zeros()).unwrap();
+        assert!(g.values[centre] < 0.0);
+        let corner = g.nearest_index(&Vec3::repeat(4.9e-3)).unwrap();
+        assert!(g.values[corner] > 0.0);
+        let mesh = g.extract().unwrap();
+        assert_eq!(f2e_geom::mesh_checks::check_mesh(&mesh).components, 1);
     }
 }

@@ -36,7 +36,7 @@ pub struct EarplugArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Rough ear centre "x,y,z" in metres (mesh frame), with --hint-outward.
-    #[arg(long, requires = "hint_outward")]
+    #[arg(long, requires = "hint_outward", allow_hyphen_values = true)]
     pub hint_center: Option<String>,
     /// Rough outward direction "x,y,z" (mesh frame), with --hint-center.
     #[arg(long, requires = "hint_center", allow_hyphen_values = true)]
