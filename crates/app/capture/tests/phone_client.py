@@ -168,6 +168,15 @@ check("float32 frame against a float16 meta_json refused",
       r["ok"] is False and "meta.json" in r["error"], str(r))
 r = call("frame", header(0, t0, 4, 3, "float16"), JPEG, depth16(0), INTR)
 check("declared float16 frame", r["ok"] is True, str(r))
+r = call("scan_stop", {})
+check("P02 scan_stop", r["ok"] is True and r["frames"] == 1, str(r))
+
+# P05, no meta_json, cut off below after one float16 frame: the provisional
+# meta.json left behind must already declare float16.
+r = call("scan_start", {"label": "P05", "side": "L", "capture": "H"})
+check("P05 scan_start", r["ok"] is True and r["scan"] == "P05_L_H", str(r))
+r = call("frame", header(0, t0, 4, 3, "float16"), JPEG, depth16(0), INTR)
+check("P05 float16 frame", r["ok"] is True, str(r))
 
 # A message over the server's size limit: the server drops the connection.
 disconnected = []

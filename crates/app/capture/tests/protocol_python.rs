@@ -67,7 +67,10 @@ fn python_socketio_phone_session() {
         .map(|e| e.file_name().to_string_lossy().to_string())
         .collect();
     scans.sort();
-    assert_eq!(scans, ["P01-2_L_H", "P01_L_H", "P02_L_H", "P03_L_H"]);
+    assert_eq!(
+        scans,
+        ["P01-2_L_H", "P01_L_H", "P02_L_H", "P03_L_H", "P05_L_H"]
+    );
 
     // The finished scan: 5 frames, 20 IMU rows, a joint line, final meta.
     let done = data.join("P01_L_H");
@@ -122,9 +125,19 @@ fn python_socketio_phone_session() {
         serde_json::from_slice(&std::fs::read(p03.join("meta.json")).unwrap()).unwrap();
     assert_eq!(meta["depth"]["encoding"], "float16");
 
-    // P02, cut off by the dropped connection: its declared float16 frame is
-    // kept, marked incomplete, and reads back.
-    let cut = data.join("P02_L_H");
+    // P02: declared float16 in its meta_json, stored verbatim.
+    let p02 = data.join("P02_L_H");
+    check_depth(&p02, 1);
+    assert!(
+        std::fs::read_to_string(p02.join("meta.json"))
+            .unwrap()
+            .starts_with(r#"{"format": "fit2ear-recording/1", "depth": {"width": 4"#)
+    );
+
+    // P05, cut off by the dropped connection after one float16 frame and no
+    // meta_json: kept, marked incomplete, and its provisional meta.json
+    // already declares float16, so it reads back.
+    let cut = data.join("P05_L_H");
     for _ in 0..100 {
         if server.app.sessions.lock().unwrap().is_empty() {
             break;
@@ -134,6 +147,9 @@ fn python_socketio_phone_session() {
     assert!(f2e_capture::storage::is_marked_incomplete(&cut));
     assert!(cut.join("time_0.data").exists());
     assert!(check_depth(&cut, 1).meta.incomplete);
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(cut.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["depth"]["encoding"], "float16");
     // Every refusal was logged (counted).
     assert!(
         server
