@@ -6,7 +6,8 @@
 //! cargo run --release -p f2e_earplug --example earplug_dataset
 //! # ... and the mould of each plug:
 //! cargo run --release -p f2e_earplug --example earplug_dataset -- --mould
-//! # a few: --subjects 1,2 --sides L; other plugs: --vent-mm 0 (solid), --no-tab
+//! # a few: --subjects 1,2 --sides L; other plugs: --vent-mm 0 (solid), --no-tab;
+//! # --no-cores: mould the vent as part of the cavity instead of with core pins
 //! # a reconstructed ear model (e.g. from `fit2ear demo --out /tmp/demo-ep`), measured on the true surface:
 //! cargo run --release -p f2e_earplug --example earplug_dataset -- \
 //!     --ear /tmp/demo-ep/result/ear.ply --truth /tmp/demo-ep/sim01_R_R_F/groundtruth/surface.ply \
@@ -28,8 +29,8 @@ use std::time::Instant;
 
 use f2e_earplug::orientation::orient_consistently;
 use f2e_earplug::{
-    EarplugConfig, EarplugResult, MouldConfig, TriangleBvh, build_earplug, build_mould,
-    detect_anatomy,
+    EarplugConfig, EarplugResult, MouldConfig, MouldCore, TriangleBvh, build_earplug,
+    build_mould_with_cores, detect_anatomy,
 };
 use f2e_geom::Vec3;
 use f2e_io::Side;
@@ -43,6 +44,7 @@ struct Args {
     card: bool,
     vent_mm: Option<f64>,
     pull_tab: bool,
+    cores: bool,
 }
 
 fn parse() -> Args {
@@ -55,6 +57,7 @@ fn parse() -> Args {
         card: false,
         vent_mm: None,
         pull_tab: true,
+        cores: true,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -62,6 +65,7 @@ fn parse() -> Args {
             "--mould" => a.mould = true,
             "--card" => a.card = true,
             "--no-tab" => a.pull_tab = false,
+            "--no-cores" => a.cores = false,
             "--vent-mm" => a.vent_mm = it.next().map(|s| s.parse().unwrap()),
             "--subjects" => {
                 a.subjects = it
@@ -186,7 +190,12 @@ fn main() {
             }
             if args.mould {
                 let t0 = Instant::now();
-                match build_mould(&plug.mesh, &mould_config) {
+                // The vent is formed by two core pins (it is an undercut otherwise).
+                let cores: Vec<MouldCore> = match (args.cores, &plug.vent) {
+                    (true, Some(v)) => MouldCore::for_vent(v).to_vec(),
+                    _ => Vec::new(),
+                };
+                match build_mould_with_cores(&plug.mesh, &cores, &mould_config) {
                     Ok(m) => {
                         let key_err =
                             (m.key_clearance_measured_m - mould_config.key_clearance_m).abs();

@@ -160,6 +160,20 @@ pub struct EarplugResult {
     pub anatomy: EarAnatomy,
     /// Samples per axis of the grid.
     pub grid_dims: [usize; 3],
+    /// The vent bore, if any: its centreline from beyond the tip through the
+    /// canal entrance (where it bends) to beyond the faceplate, and radius.
+    /// A casting mould forms it with two straight core pins
+    /// ([`crate::mould::MouldCore::for_vent`]).
+    pub vent: Option<VentBore>,
+}
+
+/// The centreline and radius of a vent bore.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct VentBore {
+    /// Beyond the canal tip, the bend at the canal entrance, beyond the faceplate, m.
+    pub path: [Vec3; 3],
+    /// Bore radius, m.
+    pub radius_m: f64,
 }
 
 /// The geometric pieces of the plug, derived once from anatomy and config.
@@ -434,6 +448,9 @@ pub fn build_earplug(
         skin_fit_max_m,
         anatomy: *anatomy,
         grid_dims: grid.dims,
+        vent: layout
+            .vent
+            .map(|(path, radius_m)| VentBore { path, radius_m }),
         checks,
         mesh,
     })

@@ -10,6 +10,7 @@
 //! | [`anatomy`] | [`detect_anatomy`]: canal entrance and axis, concha bowl, faceplate level of an ear model |
 //! | [`earplug`] | [`build_earplug`] with [`EarplugConfig`] / [`EarplugResult`]: the plug solid (fit allowance, tapered canal tip, vent, pull tab) |
 //! | [`mould`] | [`build_mould`] with [`MouldConfig`] / [`MouldResult`]: a two-part casting mould with keys, sprue and vents |
+//! | [`mould_core`] | [`MouldCore`]: straight core pins that form the vent bore in the cast |
 //! | [`bvh`] | [`TriangleBvh`]: closest point, pseudonormal signed distance and ray hits on a triangle mesh |
 //! | [`closest_point_triangle`] | closest point on one triangle and its feature |
 //! | [`sdf_grid`] | [`SdfGrid`]: dense sampling, connected-component selection, marching-cubes extraction |
@@ -26,6 +27,7 @@ pub mod closest_point_triangle;
 pub mod earplug;
 pub mod error;
 pub mod mould;
+pub mod mould_core;
 pub mod orientation;
 pub mod primitives;
 pub mod sdf_grid;
@@ -34,8 +36,9 @@ pub mod wall_thickness;
 
 pub use anatomy::{EarAnatomy, EarHint, detect_anatomy};
 pub use bvh::TriangleBvh;
-pub use earplug::{EarplugConfig, EarplugResult, build_earplug};
+pub use earplug::{EarplugConfig, EarplugResult, VentBore, build_earplug};
 pub use error::EarplugError;
 pub use f2e_geom::mesh_checks::{MeshReport, check_mesh};
-pub use mould::{MouldConfig, MouldResult, build_mould};
+pub use mould::{MouldConfig, MouldResult, build_mould, build_mould_with_cores};
+pub use mould_core::MouldCore;
 pub use sdf_grid::SdfGrid;

@@ -27,9 +27,9 @@ use rayon::prelude::*;
 use crate::anatomy::orthonormal_pair;
 use crate::bvh::TriangleBvh;
 use crate::error::EarplugError;
+use crate::mould_core::{MouldCore, banded_distance_grid, fill_cores};
 use crate::primitives::{aabb, capped_cylinder};
 use crate::sdf_grid::SdfGrid;
-use crate::sign_repair::repair_signs;
 
 /// The plug's distance is exact within this many voxels of its surface.
 const PLUG_BAND_VOXELS: f64 = 3.0;
@@ -153,6 +153,8 @@ pub struct MouldResult {
     pub sprue_position: Vec3,
     /// Where each air vent leaves the cavity, plug frame.
     pub vent_positions: Vec<Vec3>,
+    /// The core pins laid in the mould (their channels run out of the block).
+    pub cores: Vec<MouldCore>,
 }
 
 /// The plug in the mould frame (draw direction = +z), with undercut data.
@@ -167,7 +169,22 @@ struct Columns {
 
 /// Builds the two-part mould around `plug` (closed, outward, metres).
 pub fn build_mould(plug: &TriangleMesh, config: &MouldConfig) -> Result<MouldResult, EarplugError> {
+    build_mould_with_cores(plug, &[], config)
+}
+
+/// Builds the two-part mould around `plug` (closed, outward, metres) with
+/// core pins forming its bores (e.g. [`MouldCore::for_vent`] of the plug's
+/// vent): the cavity is the plug with the bores filled, and each half has
+/// the pins' channels out of the block.
+pub fn build_mould_with_cores(
+    plug: &TriangleMesh,
+    cores: &[MouldCore],
+    config: &MouldConfig,
+) -> Result<MouldResult, EarplugError> {
     config.validate()?;
+    for c in cores {
+        c.validate()?;
+    }
     plug.validate()
         .map_err(|e| EarplugError::InvalidMesh(e.to_string()))?;
     let plug_checks = check_mesh(plug);
@@ -177,6 +194,13 @@ pub fn build_mould(plug: &TriangleMesh, config: &MouldConfig) -> Result<MouldRes
             plug_checks.failures()
         )));
     }
+    // The cavity: the plug with its bores filled by the pins.
+    let (filled, pins_in_cavity_m3) = if cores.is_empty() {
+        (plug.clone(), 0.0)
+    } else {
+        fill_cores(plug, cores, config.voxel_size_m)?
+    };
+    let plug = &filled;
     let draw = best_draw_direction(plug, config);
     // Mould frame: z along the draw direction.
     let (e1, e2) = orthonormal_pair(&draw);
@@ -231,30 +255,21 @@ pub fn build_mould(plug: &TriangleMesh, config: &MouldConfig) -> Result<MouldRes
             .iter()
             .map(|v| (v - sprue_dir_local * 0.3e-3, v + sprue_dir_local * reach))
             .collect(),
+        cores: cores
+            .iter()
+            .map(|c| MouldCore {
+                inner: mould_from_plug.transform_point(&c.inner),
+                outer: mould_from_plug.transform_point(&c.outer),
+                radius_m: c.radius_m,
+            })
+            .collect(),
+        reach_m: reach,
     };
     // The plug's distance, sampled once for all four fields: exact within a
     // band (all marching cubes needs), beyond it only the side, from the
     // sign repair (the plug is closed, so components are one-sided).
     let band_m = PLUG_BAND_VOXELS * config.voxel_size_m;
-    let mut plug_sd = SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| {
-        local_bvh
-            .signed_distance(p, band_m)
-            .unwrap_or(f64::INFINITY)
-    })?;
-    let repair = repair_signs(
-        &mut plug_sd.values,
-        plug_sd.dims,
-        0.5 * config.voxel_size_m,
-        band_m,
-    );
-    let [nx, ny, _] = plug_sd.dims;
-    for &i in &repair.unresolved {
-        let p = plug_sd.position(i % nx, (i / nx) % ny, i / (nx * ny));
-        let side = local_bvh
-            .signed_distance(&p, f64::INFINITY)
-            .unwrap_or(band_m);
-        plug_sd.values[i] = band_m.copysign(side) as f32;
-    }
+    let plug_sd = banded_distance_grid(&local_bvh, &lo, &hi, config.voxel_size_m, band_m)?;
     let sample =
         |half: Half, bare: bool| plug_sd.map(|p, plug| fields.value(p, half, bare, plug as f64));
     let half_a_local = sample(Half::A, false).extract()?;
@@ -265,8 +280,11 @@ pub fn build_mould(plug: &TriangleMesh, config: &MouldConfig) -> Result<MouldRes
     // The block extracted on the same grid has the same chamfered block edges.
     let block_mc =
         SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| aabb(p, &lo, &hi))?.extract()?;
-    let cavity_volume_m3 =
-        block_mc.signed_volume_m3() - bare_a.signed_volume_m3() - bare_b.signed_volume_m3();
+    // What is cast: the space the bare halves leave, minus the pins in it.
+    let cavity_volume_m3 = block_mc.signed_volume_m3()
+        - bare_a.signed_volume_m3()
+        - bare_b.signed_volume_m3()
+        - pins_in_cavity_m3;
     let plug_volume_m3 = plug_checks.volume_m3;
     let checks_a = check_mesh(&half_a_local);
     let checks_b = check_mesh(&half_b_local);
@@ -303,6 +321,7 @@ pub fn build_mould(plug: &TriangleMesh, config: &MouldConfig) -> Result<MouldRes
         key_clearance_measured_m,
         sprue_position: sprue_in_plug,
         vent_positions: vents_in_plug,
+        cores: cores.to_vec(),
     })
 }
 
@@ -321,6 +340,10 @@ struct Fields<'a> {
     config: &'a MouldConfig,
     sprue: (Vec3, Vec3),
     vents: Vec<(Vec3, Vec3)>,
+    /// Core pins, mould frame.
+    cores: Vec<MouldCore>,
+    /// Long enough to leave the block from anywhere inside it, m.
+    reach_m: f64,
 }
 
 impl Fields<'_> {
@@ -355,6 +378,9 @@ impl Fields<'_> {
             v = v.max(-sprue);
             for (a, b) in &self.vents {
                 v = v.max(-capped_cylinder(p, a, b, 0.5 * c.vent_diameter_m));
+            }
+            for core in &self.cores {
+                v = v.max(-core.channel_distance(p, self.reach_m));
             }
         }
         v.max(-plug)

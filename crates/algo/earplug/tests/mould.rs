@@ -2,7 +2,9 @@
 #![allow(clippy::unwrap_used)]
 
 use f2e_earplug::primitives::capped_cylinder;
-use f2e_earplug::{MouldConfig, SdfGrid, build_mould, check_mesh};
+use f2e_earplug::{
+    MouldConfig, MouldCore, SdfGrid, build_mould, build_mould_with_cores, check_mesh,
+};
 use f2e_geom::{TriangleMesh, Vec3};
 
 fn solid(lo: Vec3, hi: Vec3, voxel: f64, f: impl Fn(&Vec3) -> f64 + Sync) -> TriangleMesh {
@@ -72,4 +74,58 @@ fn spool_mould_releases_across_its_axis() {
     );
     assert!(b_lo.x > a_hi.x);
     assert!(check_mesh(&m.half_b_print).is_solid());
+}
+
+/// A block with an L-shaped bore (out through -x and +z): for every draw
+/// direction part of the bore is an undercut, unless two core pins form it.
+#[test]
+fn core_pins_remove_the_undercut_of_a_bent_bore() {
+    let bend = Vec3::zeros();
+    let (out_x, out_z) = (Vec3::new(-0.007, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.005));
+    let r = 0.6e-3;
+    let f = move |p: &Vec3| {
+        let block = f2e_earplug::primitives::aabb(
+            p,
+            &Vec3::new(-0.005, -0.004, -0.003),
+            &Vec3::new(0.004, 0.004, 0.003),
+        );
+        let bore = f2e_earplug::primitives::capsule(p, &bend, &out_x, r)
+            .min(f2e_earplug::primitives::capsule(p, &bend, &out_z, r));
+        block.max(-bore)
+    };
+    let plug = solid(Vec3::repeat(-0.006), Vec3::repeat(0.006), 0.2e-3, f);
+    assert!(check_mesh(&plug).is_solid());
+    let config = MouldConfig {
+        voxel_size_m: 0.3e-3,
+        draw_candidates: 16,
+        ..MouldConfig::default()
+    };
+    let bare = build_mould(&plug, &config).unwrap();
+    let cores = [out_x, out_z].map(|outer| MouldCore {
+        inner: bend,
+        outer,
+        radius_m: r,
+    });
+    let cored = build_mould_with_cores(&plug, &cores, &config).unwrap();
+    eprintln!(
+        "undercut without pins {:.3} mm ({:.2} mm2), with {:.3} mm ({:.2} mm2); cavity err {:.4}",
+        bare.max_undercut_depth_m * 1e3,
+        bare.undercut_area_m2 * 1e6,
+        cored.max_undercut_depth_m * 1e3,
+        cored.undercut_area_m2 * 1e6,
+        cored.cavity_volume_error
+    );
+    assert!(
+        bare.max_undercut_depth_m > 0.3e-3,
+        "the bore should trap material without pins"
+    );
+    assert!(cored.max_undercut_depth_m < 0.2e-3);
+    assert!(cored.checks_a.is_solid() && cored.checks_b.is_solid());
+    // What is cast (cavity minus pins) is the bored block.
+    assert!(
+        cored.cavity_volume_error < 0.01,
+        "cavity error {}",
+        cored.cavity_volume_error
+    );
+    assert_eq!(cored.cores.len(), 2);
 }
