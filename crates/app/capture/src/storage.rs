@@ -250,7 +250,10 @@ pub fn recover_incomplete(data_dir: &Path) -> Result<Vec<PathBuf>, CaptureError>
         .map_err(|e| CaptureError::io(format!("listing {}", data_dir.display()), e))?;
     for entry in entries.flatten() {
         let dir = entry.path();
-        if !dir.is_dir() || !is_marked_incomplete(&dir) {
+        // Real folders only: a symlink in DIR could point anywhere, and
+        // recovery rewrites files (it is not a scan this server wrote).
+        let real_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+        if !real_dir || !is_marked_incomplete(&dir) {
             continue;
         }
         if let Ok(files) = std::fs::read_dir(&dir) {
@@ -441,6 +444,32 @@ mod tests {
             136
         );
         assert!(!dir.join(".depth_3.data.tmp77-1").exists());
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn recovery_never_follows_a_symlink_out_of_the_data_folder() {
+        let outside = tempfile::tempdir().expect("tempdir");
+        let victim = outside.path().join("X_L_H");
+        let mut w = ScanWriter::create(&victim, &serde_json::Map::new()).expect("create");
+        w.append_imu_bytes(&[0u8; 136]).expect("imu");
+        let _ = w.abandon();
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(victim.join("IMU.data"))
+            .expect("open")
+            .write_all(&[1u8; 50])
+            .expect("torn");
+        let data = tempfile::tempdir().expect("tempdir");
+        std::os::unix::fs::symlink(&victim, data.path().join("X_L_H")).expect("symlink");
+        assert!(recover_incomplete(data.path()).expect("recover").is_empty());
+        assert_eq!(
+            std::fs::metadata(victim.join("IMU.data"))
+                .expect("imu")
+                .len(),
+            186,
+            "a file outside DIR was changed"
+        );
     }
 
     #[test]

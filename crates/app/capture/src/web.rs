@@ -279,7 +279,10 @@ async fn reconstruct(
         && folder != ".."
         && folder != ".";
     let dir = app.data_dir.join(&folder);
-    if !valid || !dir.is_dir() {
+    // A real folder, not a symlink: the reconstruction is written into it,
+    // and nothing may be written outside DIR.
+    let real_dir = std::fs::symlink_metadata(&dir).is_ok_and(|m| m.is_dir());
+    if !valid || !real_dir {
         app.refuse(format!(
             "reconstruct of unknown recording {:?}",
             folder.escape_debug().to_string()

@@ -22,6 +22,16 @@ impl TestServer {
         config: CaptureConfig,
         robot: Option<f2e_capture::RobotSettings>,
     ) -> Self {
+        Self::start_with_exe(data, config, robot, None)
+    }
+
+    /// [`TestServer::start`] with a `fit2ear` binary for the page's reconstruct button.
+    pub fn start_with_exe(
+        data: &Path,
+        config: CaptureConfig,
+        robot: Option<f2e_capture::RobotSettings>,
+        fit2ear_exe: Option<PathBuf>,
+    ) -> Self {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .enable_all()
@@ -34,7 +44,7 @@ impl TestServer {
             token: None,
             config,
             robot,
-            fit2ear_exe: None,
+            fit2ear_exe,
         };
         let server = rt.block_on(f2e_capture::start(options)).unwrap();
         Self {
