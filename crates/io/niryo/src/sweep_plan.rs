@@ -436,3 +436,35 @@ fn solve_pointing(g: &Geometry, t: &CameraTarget, q0: &[f64; 6], iterations: usi
             .acos(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_residual_jacobian_matches_central_differences() {
+        let config = SweepPlanConfig {
+            camera_in_tool_m: [0.03, -0.01, 0.02],
+            camera_in_tool_rotvec_rad: [0.1, -0.2, 0.3],
+            ..Default::default()
+        };
+        let g = config.geometry().expect("valid");
+        let t = g.target(&config, 0.4);
+        for q in [
+            [0.3, -0.2, 0.4, 0.5, -0.6, 0.7],
+            [-0.8, 0.2, -0.5, -1.5, -1.2, 0.0],
+            [0.0, 0.5, -1.25, 0.0, 0.0, 0.0],
+        ] {
+            let analytic = residual_jacobian(&g, &q);
+            let h = 1e-6;
+            for k in 0..6 {
+                let (mut qp, mut qm) = (q, q);
+                qp[k] += h;
+                qm[k] -= h;
+                let numeric = (residual(&g, &t, &qp) - residual(&g, &t, &qm)) / (2.0 * h);
+                let diff = (analytic.column(k) - numeric).amax();
+                assert!(diff < 1e-7, "q {q:?} joint {k}: off by {diff}");
+            }
+        }
+    }
+}
