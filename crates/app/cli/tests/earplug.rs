@@ -122,6 +122,8 @@ fn earplug_then_mould_on_a_simulated_ear() {
             .unwrap();
     let err = report["cavity_volume_error"].as_f64().unwrap();
     assert!(err < 0.02, "cavity vs plug volume {err}");
+    // The vent recorded beside the STL is formed by two core pins.
+    assert_eq!(report["core_pins_mm"].as_array().unwrap().len(), 2);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

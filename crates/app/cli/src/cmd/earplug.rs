@@ -135,6 +135,11 @@ fn write_outputs(
         "skin_fit_max_mm": plug.skin_fit_max_m * 1e3,
         "checks": plug.checks,
         "anatomy": plug.anatomy,
+        // The mould forms the vent with core pins along this path (`fit2ear mould` reads it).
+        "vent": plug.vent.map(|v| serde_json::json!({
+            "path_mm": v.path.iter().map(|p| (p * 1e3).as_slice().to_vec()).collect::<Vec<_>>(),
+            "diameter_mm": 2.0 * v.radius_m * 1e3,
+        })),
         "config": config,
     });
     let path = out.join("earplug_report.json");

@@ -2,10 +2,11 @@
 //! (`mould_a.stl`, `mould_b.stl` in the plug's frame, `mould.3mf` with both
 //! halves laid flat for printing, millimetres) and a JSON report.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use f2e_earplug::{MouldConfig, build_mould};
+use f2e_earplug::{MouldConfig, MouldCore, VentBore, build_mould_with_cores};
+use f2e_geom::Vec3;
 
 /// Arguments of `fit2ear mould`.
 #[derive(clap::Args, Debug)]
@@ -33,6 +34,54 @@ pub struct MouldArgs {
     /// A TOML file with a `MouldConfig` (flags override it).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// The plug's `earplug_report.json` (default: the one beside the STL, if
+    /// any): its vent is formed by two core pins instead of being moulded as
+    /// an undercut.
+    #[arg(long)]
+    pub plug_report: Option<PathBuf>,
+    /// Mould the vent as part of the cavity (no core pins).
+    #[arg(long)]
+    pub no_cores: bool,
+}
+
+/// The core pins of the vent recorded in an earplug report, if it has one.
+fn vent_cores(report: &Path) -> anyhow::Result<Vec<MouldCore>> {
+    let text =
+        std::fs::read_to_string(report).with_context(|| format!("reading {}", report.display()))?;
+    let json: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("parsing {} as an earplug report", report.display()))?;
+    let vent = &json["vent"];
+    if vent.is_null() {
+        return Ok(Vec::new());
+    }
+    let bad = || {
+        anyhow::anyhow!(
+            "{}: vent needs path_mm (3 points) and diameter_mm",
+            report.display()
+        )
+    };
+    let points: Vec<Vec3> = vent["path_mm"]
+        .as_array()
+        .ok_or_else(bad)?
+        .iter()
+        .map(|p| {
+            let c: Vec<f64> = p
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|x| x.as_f64())
+                .collect();
+            (c.len() == 3).then(|| Vec3::new(c[0], c[1], c[2]) * 1e-3)
+        })
+        .collect::<Option<_>>()
+        .ok_or_else(bad)?;
+    let diameter_mm = vent["diameter_mm"].as_f64().ok_or_else(bad)?;
+    let path: [Vec3; 3] = points.try_into().map_err(|_| bad())?;
+    Ok(MouldCore::for_vent(&VentBore {
+        path,
+        radius_m: 0.5 * diameter_mm * 1e-3,
+    })
+    .to_vec())
 }
 
 /// Runs the subcommand.
@@ -60,7 +109,15 @@ pub fn run(args: MouldArgs) -> anyhow::Result<()> {
     config.validate()?;
     let plug = f2e_io::read_stl(&args.plug)
         .with_context(|| format!("reading the earplug {}", args.plug.display()))?;
-    let m = build_mould(&plug, &config).context("building the mould")?;
+    let report_path = args.plug_report.clone().or_else(|| {
+        let sibling = args.plug.with_file_name("earplug_report.json");
+        sibling.exists().then_some(sibling)
+    });
+    let cores = match (&report_path, args.no_cores) {
+        (Some(r), false) => vent_cores(r)?,
+        _ => Vec::new(),
+    };
+    let m = build_mould_with_cores(&plug, &cores, &config).context("building the mould")?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     for (name, mesh) in [("mould_a.stl", &m.half_a), ("mould_b.stl", &m.half_b)] {
@@ -84,6 +141,11 @@ pub fn run(args: MouldArgs) -> anyhow::Result<()> {
         "key_positions_mm": m.key_positions.iter().map(|k| (k * 1e3).as_slice().to_vec()).collect::<Vec<_>>(),
         "sprue_position_mm": (m.sprue_position * 1e3).as_slice(),
         "vent_positions_mm": m.vent_positions.iter().map(|k| (k * 1e3).as_slice().to_vec()).collect::<Vec<_>>(),
+        "core_pins_mm": m.cores.iter().map(|c| serde_json::json!({
+            "inner": (c.inner * 1e3).as_slice(),
+            "outer": (c.outer * 1e3).as_slice(),
+            "diameter": 2.0 * c.radius_m * 1e3,
+        })).collect::<Vec<_>>(),
         "checks_a": m.checks_a,
         "checks_b": m.checks_b,
         "config": config,
@@ -92,7 +154,7 @@ pub fn run(args: MouldArgs) -> anyhow::Result<()> {
     f2e_io::write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())
         .with_context(|| format!("writing {}", path.display()))?;
     println!(
-        "mould: undercut {:.2} mm² (deepest {:.2} mm), cavity {:.1} mm³ vs plug {:.1} mm³ ({:.2} %), key gap {:.2} mm, {} vents -> {}",
+        "mould: undercut {:.2} mm² (deepest {:.2} mm), cavity {:.1} mm³ vs plug {:.1} mm³ ({:.2} %), key gap {:.2} mm, {} vents, {} core pins -> {}",
         m.undercut_area_m2 * 1e6,
         m.max_undercut_depth_m * 1e3,
         m.cavity_volume_m3 * 1e9,
@@ -100,6 +162,7 @@ pub fn run(args: MouldArgs) -> anyhow::Result<()> {
         m.cavity_volume_error * 100.0,
         m.key_clearance_measured_m * 1e3,
         m.vent_positions.len(),
+        m.cores.len(),
         args.out.display()
     );
     Ok(())
