@@ -419,8 +419,10 @@ fn column_intervals(bvh: &TriangleBvh, x: f64, y: f64, z0: f64, z1: f64) -> Vec<
     let mut intervals: Vec<(f64, f64)> = Vec::new();
     for c in crossings.chunks_exact(2) {
         match intervals.last_mut() {
-            // Gaps thinner than this are grazing artefacts, not trapped material.
-            Some(last) if c[0] - last.1 < MIN_GAP_M => last.1 = c[1],
+            // Mould material in the gap is trapped only if it is thicker than
+            // MIN_GAP_M across, not only along the column: a column grazing a
+            // wall (marching-cubes ripples) leaves long but thin gaps.
+            Some(last) if thin_gap(bvh, x, y, last.1, c[0]) => last.1 = c[1],
             _ => intervals.push((c[0], c[1])),
         }
     }
@@ -429,6 +431,16 @@ fn column_intervals(bvh: &TriangleBvh, x: f64, y: f64, z0: f64, z1: f64) -> Vec<
 
 /// Plug-interval gaps along a column thinner than this are merged, m.
 const MIN_GAP_M: f64 = 0.1e-3;
+
+/// Whether the gap `(z0, z1)` of the column at `(x, y)` is a sliver: shorter
+/// than [`MIN_GAP_M`], or its middle is within half that of the plug.
+fn thin_gap(bvh: &TriangleBvh, x: f64, y: f64, z0: f64, z1: f64) -> bool {
+    if z1 - z0 < MIN_GAP_M {
+        return true;
+    }
+    let mid = Vec3::new(x, y, 0.5 * (z0 + z1));
+    bvh.closest_point(&mid, 0.5 * MIN_GAP_M).is_some()
+}
 
 fn columns(bvh: &TriangleBvh, lo: &Vec3, hi: &Vec3, spacing_m: f64) -> Columns {
     let pad = 2.0 * spacing_m;
@@ -698,12 +710,30 @@ fn undercut_count(plug: &TriangleMesh, d: &Vec3, spacing_m: f64) -> usize {
         .count()
 }
 
-/// Fibonacci-hemisphere candidates; the one with the least undercut area
-/// wins, then it is refined by tilts of 8, 4 and 2 degrees.
+/// The deepest undercut and its area for `plug` drawn along `d` at the
+/// final column spacing.
+fn undercut_fine(plug: &TriangleMesh, d: &Vec3, spacing_m: f64) -> (f64, f64) {
+    let (e1, e2) = orthonormal_pair(d);
+    let r = nalgebra::Matrix3::from_rows(&[e1.transpose(), e2.transpose(), d.transpose()]);
+    let local = TriangleMesh::new(
+        plug.vertices.iter().map(|v| r * v).collect(),
+        plug.triangles.clone(),
+    );
+    let lb = TriangleBvh::new(&local);
+    let (lo, hi) = local.bounds().unwrap_or((Vec3::zeros(), Vec3::zeros()));
+    let (area, depth) = undercut_stats(&columns(&lb, &lo, &hi, spacing_m));
+    (depth, area)
+}
+
+/// Fibonacci-hemisphere candidates ranked by undercut column count on
+/// coarse columns; the best few are re-ranked by the deepest undercut (then
+/// its area) on the final columns and refined by tilts of 8, 4 and 2 degrees
+/// on the same measure.
 fn best_draw_direction(plug: &TriangleMesh, config: &MouldConfig) -> Vec3 {
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     let n = config.draw_candidates;
     let coarse = (config.column_spacing_m * 2.0).max(0.5e-3);
+    let fine = config.column_spacing_m;
     let candidates: Vec<Vec3> = (0..n)
         .map(|i| {
             let z = 1.0 - (i as f64 + 0.5) / n as f64;
@@ -712,26 +742,40 @@ fn best_draw_direction(plug: &TriangleMesh, config: &MouldConfig) -> Vec3 {
             Vec3::new(r * th.cos(), r * th.sin(), z)
         })
         .collect();
-    let mut best = candidates
+    let mut ranked: Vec<(usize, Vec3)> = candidates
         .par_iter()
         .map(|d| (undercut_count(plug, d, coarse), *d))
-        .min_by_key(|x| x.0)
-        .unwrap_or((usize::MAX, Vec3::z()));
+        .collect();
+    ranked.sort_by_key(|x| x.0);
+    let score = |d: &Vec3| {
+        let (depth, area) = undercut_fine(plug, d, fine);
+        (depth, area, *d)
+    };
+    let better =
+        |a: &(f64, f64, Vec3), b: &(f64, f64, Vec3)| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1));
+    let Some(mut best) = ranked
+        .par_iter()
+        .take(FINE_CANDIDATES)
+        .map(|(_, d)| score(d))
+        .min_by(better)
+    else {
+        return Vec3::z();
+    };
     for step_deg in [8.0f64, 4.0, 2.0] {
-        let (e1, e2) = orthonormal_pair(&best.1);
+        let (e1, e2) = orthonormal_pair(&best.2);
         let t = step_deg.to_radians().tan();
         let tilts: Vec<Vec3> = [e1, -e1, e2, -e2]
             .iter()
-            .map(|e| (best.1 + e * t).normalize())
+            .map(|e| (best.2 + e * t).normalize())
             .collect();
-        if let Some(c) = tilts
-            .par_iter()
-            .map(|d| (undercut_count(plug, d, coarse), *d))
-            .min_by_key(|x| x.0)
-            && c.0 < best.0
+        if let Some(c) = tilts.par_iter().map(score).min_by(better)
+            && better(&c, &best).is_lt()
         {
             best = c;
         }
     }
-    best.1
+    best.2
 }
+
+/// Coarse-ranked draw directions re-ranked on the final columns.
+const FINE_CANDIDATES: usize = 4;

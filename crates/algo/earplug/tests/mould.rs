@@ -96,7 +96,7 @@ fn core_pins_remove_the_undercut_of_a_bent_bore() {
     let plug = solid(Vec3::repeat(-0.006), Vec3::repeat(0.006), 0.2e-3, f);
     assert!(check_mesh(&plug).is_solid());
     let config = MouldConfig {
-        voxel_size_m: 0.3e-3,
+        voxel_size_m: 0.2e-3,
         draw_candidates: 16,
         ..MouldConfig::default()
     };
