@@ -11,7 +11,8 @@
 //! # a reconstructed ear model (e.g. from `fit2ear demo --out /tmp/demo-ep`), measured on the true surface:
 //! cargo run --release -p f2e_earplug --example earplug_dataset -- \
 //!     --ear /tmp/demo-ep/result/ear.ply --truth /tmp/demo-ep/sim01_R_R_F/groundtruth/surface.ply \
-//!     --subjects 1 --sides R --card
+//!     --trajectories /tmp/demo-ep/result/trajectory.tum /tmp/demo-ep/sim01_R_R_F/groundtruth/trajectory.tum \
+//!     --subjects 1 --sides R --card --mould
 //! ```
 //!
 //! Per ear: time, volume, canal length, smallest wall, the skin-contact fit
@@ -41,6 +42,9 @@ struct Args {
     mould: bool,
     ear: Option<std::path::PathBuf>,
     truth: Option<std::path::PathBuf>,
+    /// Estimated and true camera trajectories: the ear model is moved into
+    /// the truth's frame by their best rigid fit (as `fit2ear eval` does).
+    trajectories: Option<(std::path::PathBuf, std::path::PathBuf)>,
     card: bool,
     vent_mm: Option<f64>,
     pull_tab: bool,
@@ -54,6 +58,7 @@ fn parse() -> Args {
         mould: false,
         ear: None,
         truth: None,
+        trajectories: None,
         card: false,
         vent_mm: None,
         pull_tab: true,
@@ -85,10 +90,47 @@ fn parse() -> Args {
             }
             "--ear" => a.ear = it.next().map(Into::into),
             "--truth" => a.truth = it.next().map(Into::into),
+            "--trajectories" => {
+                let est = it.next().unwrap().into();
+                let gt = it.next().unwrap().into();
+                a.trajectories = Some((est, gt));
+            }
             other => panic!("unknown argument {other}"),
         }
     }
     a
+}
+
+/// The rigid transform best mapping the estimated camera positions onto the
+/// true ones at matching timestamps (Kabsch / Umeyama without scale).
+fn gt_from_est(est: &std::path::Path, gt: &std::path::Path) -> f2e_geom::Se3 {
+    let est = f2e_io::read_tum(est).unwrap();
+    let gt = f2e_io::read_tum(gt).unwrap();
+    let pairs: Vec<(Vec3, Vec3)> = est
+        .iter()
+        .filter_map(|(t, e)| {
+            gt.iter()
+                .find(|(s, _)| (s - t).abs() < 1e-4)
+                .map(|(_, g)| (e.translation, g.translation))
+        })
+        .collect();
+    assert!(pairs.len() >= 3, "too few matching timestamps");
+    let n = pairs.len() as f64;
+    let ce = pairs.iter().map(|p| p.0).sum::<Vec3>() / n;
+    let cg = pairs.iter().map(|p| p.1).sum::<Vec3>() / n;
+    let mut h = nalgebra::Matrix3::zeros();
+    for (e, g) in &pairs {
+        h += (g - cg) * (e - ce).transpose();
+    }
+    let svd = h.svd(true, true);
+    let (u, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
+    let d = (u * vt).determinant().signum();
+    let r = u * nalgebra::Matrix3::from_diagonal(&Vec3::new(1.0, 1.0, d)) * vt;
+    let rotation = f2e_geom::So3::from_matrix(&r).unwrap();
+    f2e_geom::Se3 {
+        rotation,
+        translation: cg - r * ce,
+    }
 }
 
 /// Where `p` is relative to the plug's anatomy: height over the faceplate,
@@ -146,7 +188,13 @@ fn main() {
             // The mesh the plug is built from, and the one it is measured on.
             let (input, truth_mesh, label) = match (&args.ear, &args.truth) {
                 (Some(e), Some(t)) => (
-                    f2e_io::read_ply_mesh(e).unwrap(),
+                    {
+                        let mesh = f2e_io::read_ply_mesh(e).unwrap();
+                        match &args.trajectories {
+                            Some((est, gt)) => mesh.transformed(&gt_from_est(est, gt)),
+                            None => mesh,
+                        }
+                    },
                     f2e_io::read_ply_mesh(t).unwrap(),
                     format!("{} (reconstructed)", ear.label),
                 ),
@@ -167,6 +215,47 @@ fn main() {
             let truth = TriangleBvh::new(&orient_consistently(&truth_mesh).0);
             let fit =
                 sim_ear::measure_fit(&plug, config.fit_allowance_m, &truth, &|p| ear.in_tissue(p));
+            if args.ear.is_some() {
+                // Reconstructed input: is the plug following its input (the
+                // input's own error), or passing through it too?
+                let input_bvh = TriangleBvh::new(&orient_consistently(&input).0);
+                let worst_in_input = input_bvh
+                    .signed_distance(&fit.penetration_at, f64::INFINITY)
+                    .unwrap_or(f64::NAN);
+                let true_d = truth
+                    .closest_point(&fit.penetration_at, f64::INFINITY)
+                    .map_or(f64::NAN, |h| h.distance_sq.sqrt());
+                let input_to_truth = input_bvh
+                    .closest_point(&fit.penetration_at, f64::INFINITY)
+                    .map(|h| {
+                        truth
+                            .closest_point(&h.point, f64::INFINITY)
+                            .map_or(f64::NAN, |t| t.distance_sq.sqrt())
+                    })
+                    .unwrap_or(f64::NAN);
+                let pen: Vec<f64> = plug
+                    .mesh
+                    .vertices
+                    .iter()
+                    .map(|v| {
+                        let d = truth
+                            .closest_point(v, f64::INFINITY)
+                            .map_or(0.0, |h| h.distance_sq.sqrt());
+                        (if ear.in_tissue(v) { d } else { -d }) - config.fit_allowance_m
+                    })
+                    .collect();
+                let frac =
+                    |x: f64| pen.iter().filter(|p| **p > x).count() as f64 / pen.len() as f64;
+                eprintln!(
+                    "reconstructed: worst vertex {:.3} mm from the input ear (signed), {:.3} mm from the truth; the input surface there is {:.3} mm from the truth; vertices beyond the allowance by >0.1 mm {:.2} %, >0.5 mm {:.2} %, >1 mm {:.2} %",
+                    worst_in_input * 1e3,
+                    true_d * 1e3,
+                    input_to_truth * 1e3,
+                    100.0 * frac(0.1e-3),
+                    100.0 * frac(0.5e-3),
+                    100.0 * frac(1e-3)
+                );
+            }
             let at = format!(
                 "{} (fit worst {})",
                 locate(&plug, &fit.penetration_at),

@@ -36,6 +36,11 @@ const SKIN_BAND_VOXELS: f64 = 4.0;
 /// sign repair (holes narrower than twice that do not join the two sides).
 const SIGN_FAR_VOXELS: f64 = 1.0;
 
+/// Points this many voxels from an open boundary of the skin, and closest to
+/// it, count as tissue (nearer ones, e.g. at the seams of a surface soup, keep
+/// the boundary vote and the sign repair).
+const BEHIND_HOLE_VOXELS: f64 = 3.0;
+
 /// Vertices closer than this to the faceplate plane belong to its rim band.
 const FACEPLATE_RIM_BAND_M: f64 = 1e-3;
 
@@ -367,13 +372,13 @@ pub fn build_earplug(
             return f64::NAN;
         }
         // Beyond the band only the side matters: the repair finds it.
-        bvh.signed_distance(p, band_m).unwrap_or(f64::INFINITY)
+        conservative_skin_distance(&bvh, p, band_m, voxel).unwrap_or(f64::INFINITY)
     })?;
     let repair = repair_signs(&mut skin.values, skin.dims, SIGN_FAR_VOXELS * voxel, band_m);
     let [nx, ny, _] = skin.dims;
     for &i in &repair.unresolved {
         let p = skin.position(i % nx, (i / nx) % ny, i / (nx * ny));
-        let side = bvh.signed_distance(&p, f64::INFINITY).unwrap_or(band_m);
+        let side = conservative_skin_distance(&bvh, &p, f64::INFINITY, voxel).unwrap_or(band_m);
         skin.values[i] = band_m.copysign(side) as f32;
     }
     tracing::debug!(
@@ -454,6 +459,25 @@ pub fn build_earplug(
         checks,
         mesh,
     })
+}
+
+/// Signed distance to the skin within `max_m`, counting a point as tissue
+/// when its closest skin point is on an open boundary more than
+/// [`BEHIND_HOLE_VOXELS`] away: behind a hole (a canal end or a fold the scan did not see) the side
+/// is unknown, and the plug must not fill what may be tissue. Small pockets
+/// this gets wrong in the air are put right by the sign repair.
+fn conservative_skin_distance(
+    bvh: &TriangleBvh,
+    p: &Vec3,
+    max_m: f64,
+    voxel_m: f64,
+) -> Option<f64> {
+    let hit = bvh.closest_point(p, max_m)?;
+    let d = hit.distance_sq.sqrt();
+    if bvh.on_boundary(&hit) && d > BEHIND_HOLE_VOXELS * voxel_m {
+        return Some(-d);
+    }
+    bvh.signed_distance(p, max_m)
 }
 
 fn deepest_inside(grid: &SdfGrid) -> Option<Vec3> {
