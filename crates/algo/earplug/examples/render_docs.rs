@@ -5,9 +5,10 @@
 //! ```sh
 //! # on the reconstructed ear of `fit2ear demo --out /tmp/demo-ep` (sim01, right ear):
 //! cargo run --release -p f2e_earplug --example render_docs -- \
-//!     --ear /tmp/demo-ep/result/ear.ply --subject 1 --side R --out /tmp/ep-docs
+//!     --ear /tmp/demo-ep/result/ear.ply --subject 1 --side R --out /tmp/ep-docs \
+//!     --trajectories /tmp/demo-ep/result/trajectory.tum /tmp/demo-ep/sim01_R_R_F/groundtruth/trajectory.tum
 //! # without --ear: the simulator's true surface of that ear
-//! for f in /tmp/ep-docs/*.ppm; do convert "$f" "${f%.ppm}.png"; done   # ImageMagick
+//! for f in /tmp/ep-docs/*.ppm; do python3 docs/mould/ppm2png.py "$f" "${f%.ppm}.png"; done
 //! ```
 //!
 //! It writes binary PPM (the crate has no PNG encoder dependency; any
@@ -47,6 +48,7 @@ fn shifted(mesh: &TriangleMesh, by: Vec3) -> TriangleMesh {
 
 fn main() {
     let mut args = std::env::args().skip(1);
+    let mut trajectories: Option<(PathBuf, PathBuf)> = None;
     let (mut ear_path, mut subject, mut side, mut out) = (
         None::<PathBuf>,
         1usize,
@@ -65,13 +67,23 @@ fn main() {
                 }
             }
             "--out" => out = args.next().unwrap().into(),
+            "--trajectories" => {
+                let est = args.next().unwrap().into();
+                trajectories = Some((est, args.next().unwrap().into()));
+            }
             other => panic!("unknown argument {other}"),
         }
     }
     std::fs::create_dir_all(&out).unwrap();
-    let truth = sim_ear::sim_ear(subject, side, true);
+    let truth = sim_ear::sim_ear(subject, side, false);
     let ear = match &ear_path {
-        Some(p) => f2e_io::read_ply_mesh(p).unwrap(),
+        Some(p) => {
+            let mesh = f2e_io::read_ply_mesh(p).unwrap();
+            match &trajectories {
+                Some((est, gt)) => mesh.transformed(&sim_ear::gt_from_est(est, gt)),
+                None => mesh,
+            }
+        }
         None => truth.mesh.clone(),
     };
     let anatomy = detect_anatomy(&ear, Some(&truth.hint)).unwrap();

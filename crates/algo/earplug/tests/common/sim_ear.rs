@@ -196,3 +196,36 @@ pub fn measure_fit(
         penetration_at: at,
     }
 }
+
+/// The rigid transform best mapping the estimated camera positions onto the
+/// true ones at matching timestamps (Kabsch / Umeyama without scale).
+pub fn gt_from_est(est: &std::path::Path, gt: &std::path::Path) -> f2e_geom::Se3 {
+    let est = f2e_io::read_tum(est).unwrap();
+    let gt = f2e_io::read_tum(gt).unwrap();
+    let pairs: Vec<(Vec3, Vec3)> = est
+        .iter()
+        .filter_map(|(t, e)| {
+            gt.iter()
+                .find(|(s, _)| (s - t).abs() < 1e-4)
+                .map(|(_, g)| (e.translation, g.translation))
+        })
+        .collect();
+    assert!(pairs.len() >= 3, "too few matching timestamps");
+    let n = pairs.len() as f64;
+    let ce = pairs.iter().map(|p| p.0).sum::<Vec3>() / n;
+    let cg = pairs.iter().map(|p| p.1).sum::<Vec3>() / n;
+    let mut h = nalgebra::Matrix3::zeros();
+    for (e, g) in &pairs {
+        h += (g - cg) * (e - ce).transpose();
+    }
+    let svd = h.svd(true, true);
+    let (u, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
+    let d = (u * vt).determinant().signum();
+    let r = u * nalgebra::Matrix3::from_diagonal(&Vec3::new(1.0, 1.0, d)) * vt;
+    let rotation = f2e_geom::So3::from_matrix(&r).unwrap();
+    f2e_geom::Se3 {
+        rotation,
+        translation: cg - r * ce,
+    }
+}
+
