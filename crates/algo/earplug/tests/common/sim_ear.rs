@@ -228,4 +228,3 @@ pub fn gt_from_est(est: &std::path::Path, gt: &std::path::Path) -> f2e_geom::Se3
         translation: cg - r * ce,
     }
 }
-
