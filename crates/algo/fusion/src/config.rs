@@ -46,6 +46,14 @@ pub struct FusionConfig {
     pub max_joint_clock_offset_s: f64,
     /// Search range of the IMU-to-frames time offset, s.
     pub max_imu_time_offset_s: f64,
+    /// Run the closed-form calibration a second time on the registration-only
+    /// pose graph (all registration edges) instead of the consecutive chain
+    /// alone. Default true.
+    pub recalibrate_on_vision_graph: bool,
+    /// A known IMU-to-frames time offset (IMU clock minus frame clock, as
+    /// reported in `calibration.json`), ns; it is then used as is instead of
+    /// being estimated. Default: none (estimated).
+    pub known_imu_time_offset_ns: Option<i64>,
     /// Estimate the joint-log clock offset inside the graph too.
     pub refine_clock_offset: bool,
     /// Frames between the two poses of a hand-eye / camera-IMU motion pair.
@@ -56,6 +64,9 @@ pub struct FusionConfig {
     pub accel_bias_prior_sigma_mps2: f64,
     /// Prior sigma of the gyroscope bias, rad/s.
     pub gyro_bias_prior_sigma_radps: f64,
+    /// Prior sigma of the gravity direction around its closed-form estimate,
+    /// rad (its magnitude is held at `gravity_mps2`). Default 0.05 (3°).
+    pub gravity_direction_prior_sigma_rad: f64,
     /// Prior sigma of the camera-IMU lever arm around zero, m.
     pub imu_lever_arm_prior_sigma_m: f64,
     /// Prior sigma of the camera-IMU rotation around its closed-form value, rad.
@@ -83,11 +94,14 @@ impl Default for FusionConfig {
             robot_rotation_sigma_rad: 2e-3,
             max_joint_clock_offset_s: 3.0,
             max_imu_time_offset_s: 0.2,
+            recalibrate_on_vision_graph: true,
+            known_imu_time_offset_ns: None,
             refine_clock_offset: true,
             calibration_step_frames: 5,
             gravity_mps2: 9.81,
             accel_bias_prior_sigma_mps2: 0.3,
             gyro_bias_prior_sigma_radps: 0.03,
+            gravity_direction_prior_sigma_rad: 0.05,
             imu_lever_arm_prior_sigma_m: 0.02,
             imu_rotation_prior_sigma_rad: 0.05,
             max_iterations: 50,
@@ -128,6 +142,11 @@ impl FusionConfig {
             ),
             ("max_imu_time_offset_s", self.max_imu_time_offset_s, false),
             ("gravity_mps2", self.gravity_mps2, false),
+            (
+                "gravity_direction_prior_sigma_rad",
+                self.gravity_direction_prior_sigma_rad,
+                false,
+            ),
             (
                 "accel_bias_prior_sigma_mps2",
                 self.accel_bias_prior_sigma_mps2,

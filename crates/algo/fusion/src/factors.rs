@@ -1,9 +1,11 @@
 //! The sensor factors of the pose graph, wrapping the sensor crates' residuals
 //! for [`f2e_solver`]. One file per factor.
 
+pub mod gravity_factor;
 pub mod imu_factor;
 pub mod robot_factor;
 
+pub use gravity_factor::GravityMagnitudeFactor;
 pub use imu_factor::ImuFactor;
 pub use robot_factor::{RobotPoseFactor, RobotSample};
 

@@ -2,7 +2,10 @@
 //! consecutive registration → registration-only trajectory → closed-form
 //! calibration (time offsets, hand-eye, camera-IMU rotation, gravity) →
 //! initial poses from the arm (or the registration chain) → group and
-//! loop-closure registration from those guesses → robust pose graph.
+//! loop-closure registration from those guesses → the registration-only
+//! pose graph → the same calibration again on its steadier rotations (the
+//! time offsets come from angular-speed correlation, which the chain's
+//! rotation noise leaves several milliseconds off) → robust full pose graph.
 
 use crate::FusionError;
 use crate::calibrate;
@@ -45,7 +48,6 @@ pub fn fuse(
     let times = input.frame_timestamps_ns;
     let n = times.len();
     let mut warnings = Vec::new();
-    let mut calibration = Calibration::default();
 
     // 1. Consecutive registration and the registration-only chain.
     let t0 = std::time::Instant::now();
@@ -64,12 +66,116 @@ pub fn fuse(
     );
     let t1 = std::time::Instant::now();
 
+    // 2-4. Time offsets, hand-eye, camera-IMU rotation and gravity from the
+    //      registration chain; initial poses from the arm where there is one.
+    let mut sensors = calibrate_sensors(input, &chain, config);
+    tracing::info!("calibration: {:.2} s", t1.elapsed().as_secs_f64());
+
+    // 5. Group pairs (full smoothing) and loop closures, guessed from the
+    //    initial poses so that global registration is only a fallback.
+    let mut pairs = group_pairs(n, config.group_size);
+    if config.loop_closures && sensors.robot.is_none() {
+        pairs.extend(loop_closure_pairs(&sensors.initial, config));
+    }
+    let initial = &sensors.initial;
+    let guess = |i: usize, j: usize| Some(initial[i].inverse() * initial[j]);
+    let t2 = std::time::Instant::now();
+    let (more, more_failed) = register_pairs(input.clouds, &pairs, guess, registration, config)?;
+    tracing::info!(
+        "group and loop registration: {} pairs, {more_failed} failed, {:.2} s",
+        pairs.len(),
+        t2.elapsed().as_secs_f64()
+    );
+    let t3 = std::time::Instant::now();
+    edges.extend(more);
+    failed += more_failed;
+    if sensors.robot.is_none() && sensors.imu.is_none() {
+        // Registration alone must link every frame to an earlier one.
+        if let Some(j) = (1..n).find(|&j| !edges.iter().any(|e| e.j == j || (e.i == j && e.j < j)))
+        {
+            return Err(FusionError::Disconnected(j - 1, j));
+        }
+    }
+
+    // 6. Calibrate again against the registration-only pose graph (every
+    //    edge, far steadier rotations than the consecutive chain: the
+    //    time offsets depend on them), then the full graph.
+    if config.recalibrate_on_vision_graph && (sensors.imu.is_some() || sensors.robot.is_some()) {
+        let vision_only = GraphSetup {
+            frame_timestamps_ns: times.to_vec(),
+            initial_world_from_camera: chain.clone(),
+            imu: None,
+            robot: None,
+            calibration: Calibration::default(),
+        };
+        match solve_graph(&vision_only, &edges, config) {
+            Ok(v) => {
+                let again = calibrate_sensors(input, &v.world_from_camera, config);
+                tracing::info!(
+                    "recalibrated on the registration-only graph: IMU offset {:?} -> {:?} ns, arm clock {:?} -> {:?} ns",
+                    sensors.calibration.imu_time_offset_ns,
+                    again.calibration.imu_time_offset_ns,
+                    sensors.calibration.joints_clock_offset_ns,
+                    again.calibration.joints_clock_offset_ns
+                );
+                if again.imu.is_some() == sensors.imu.is_some()
+                    && again.robot.is_some() == sensors.robot.is_some()
+                {
+                    sensors = again;
+                }
+            }
+            Err(e) => warnings.push(format!(
+                "registration-only graph failed ({e}); calibration from the consecutive chain"
+            )),
+        }
+    }
+    warnings.append(&mut sensors.warnings);
+    let setup = GraphSetup {
+        frame_timestamps_ns: times.to_vec(),
+        initial_world_from_camera: sensors.initial,
+        imu: sensors.imu,
+        robot: sensors.robot,
+        calibration: sensors.calibration,
+    };
+    let mut result = solve_graph(&setup, &edges, config)?;
+    tracing::info!("pose graph: {:.2} s", t3.elapsed().as_secs_f64());
+    result.edges.failed_registrations = failed;
+    warnings.append(&mut result.warnings);
+    result.warnings = warnings;
+    Ok(result)
+}
+
+/// What the closed-form calibration found.
+struct Sensors {
+    imu: Option<ImuSetup>,
+    robot: Option<RobotSetup>,
+    /// Initial `world_from_camera`: the arm's kinematics, else `trajectory`.
+    initial: Vec<Se3>,
+    calibration: Calibration,
+    warnings: Vec<String>,
+}
+
+/// Closed-form calibration of the IMU and the arm against a vision
+/// trajectory of the frames.
+fn calibrate_sensors(input: &FusionInput<'_>, chain: &[Se3], config: &FusionConfig) -> Sensors {
+    let times = input.frame_timestamps_ns;
+    let mut warnings = Vec::new();
+    let mut calibration = Calibration::default();
     // 2. The IMU onto the frames' clock.
     let use_imu = config.use_imu && input.imu.len() >= 4;
     let mut imu_samples: Vec<ImuMeasurement> = Vec::new();
     if use_imu {
         imu_samples = input.imu.to_vec();
-        match calibrate::imu_time_offset(input.imu, times, &chain, config.max_imu_time_offset_s) {
+        let estimate = match config.known_imu_time_offset_ns {
+            Some(known) => Some(calibrate::OffsetEstimate {
+                offset_ns: -known,
+                correlation: f64::NAN,
+            }),
+            None => {
+                calibrate::imu_time_offset(input.imu, times, chain, config.max_imu_time_offset_s)
+            }
+        };
+        match estimate {
             Some(off) => {
                 for s in &mut imu_samples {
                     s.timestamp_ns += off.offset_ns;
@@ -83,9 +189,9 @@ pub fn fuse(
 
     // 3. The arm: clock offset, hand-eye, initial poses in the base frame.
     let mut robot_setup = None;
-    let mut initial = chain.clone();
+    let mut initial = chain.to_vec();
     if let (true, Some((joints, model))) = (config.use_robot, input.joints) {
-        match calibrate_robot(joints, model, times, &chain, &imu_samples, use_imu, config) {
+        match calibrate_robot(joints, model, times, chain, &imu_samples, use_imu, config) {
             Some((setup, off)) => {
                 initial = times
                     .iter()
@@ -112,7 +218,7 @@ pub fn fuse(
         match calibrate::imu_from_camera_rotation(
             &imu_samples,
             times,
-            &chain,
+            chain,
             config.calibration_step_frames.min(3),
             &params,
         ) {
@@ -138,46 +244,13 @@ pub fn fuse(
             None => warnings.push("camera-IMU rotation not estimated: IMU not used".into()),
         }
     }
-    // 5. Group pairs (full smoothing) and loop closures, guessed from the
-    //    initial poses so that global registration is only a fallback.
-    let mut pairs = group_pairs(n, config.group_size);
-    if config.loop_closures && robot_setup.is_none() {
-        pairs.extend(loop_closure_pairs(&initial, config));
-    }
-    let guess = |i: usize, j: usize| Some(initial[i].inverse() * initial[j]);
-    tracing::info!("calibration: {:.2} s", t1.elapsed().as_secs_f64());
-    let t2 = std::time::Instant::now();
-    let (more, more_failed) = register_pairs(input.clouds, &pairs, guess, registration, config)?;
-    tracing::info!(
-        "group and loop registration: {} pairs, {more_failed} failed, {:.2} s",
-        pairs.len(),
-        t2.elapsed().as_secs_f64()
-    );
-    let t3 = std::time::Instant::now();
-    edges.extend(more);
-    failed += more_failed;
-    if robot_setup.is_none() && imu_setup.is_none() {
-        // Registration alone must link every frame to an earlier one.
-        if let Some(j) = (1..n).find(|&j| !edges.iter().any(|e| e.j == j || (e.i == j && e.j < j)))
-        {
-            return Err(FusionError::Disconnected(j - 1, j));
-        }
-    }
-
-    // 6. The graph.
-    let setup = GraphSetup {
-        frame_timestamps_ns: times.to_vec(),
-        initial_world_from_camera: initial,
+    Sensors {
         imu: imu_setup,
         robot: robot_setup,
+        initial,
         calibration,
-    };
-    let mut result = solve_graph(&setup, &edges, config)?;
-    tracing::info!("pose graph: {:.2} s", t3.elapsed().as_secs_f64());
-    result.edges.failed_registrations = failed;
-    warnings.append(&mut result.warnings);
-    result.warnings = warnings;
-    Ok(result)
+        warnings,
+    }
 }
 
 fn validate_input(input: &FusionInput<'_>) -> Result<(), FusionError> {

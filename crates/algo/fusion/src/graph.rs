@@ -12,7 +12,7 @@
 use crate::FusionError;
 use crate::config::FusionConfig;
 use crate::edges::{EdgeKind, RegistrationEdge};
-use crate::factors::{ImuFactor, RobotPoseFactor, RobotSample};
+use crate::factors::{GravityMagnitudeFactor, ImuFactor, RobotPoseFactor, RobotSample};
 use crate::joint_track::JointTrack;
 use crate::result::{Calibration, EdgeStats, FusionResult};
 use f2e_geom::{Se3, Vec3, Vec6};
@@ -66,6 +66,7 @@ struct Vars {
     velocities: Vec<VarId<Vec3>>,
     bias: Option<VarId<Vec6>>,
     imu_from_camera: Option<VarId<Se3>>,
+    gravity_in_world: Option<VarId<Vec3>>,
     flange_from_camera: Option<VarId<Se3>>,
     world_from_base: Option<VarId<Se3>>,
     clock_offset_s: Option<VarId<f64>>,
@@ -132,6 +133,7 @@ fn add_variables(problem: &mut Problem, setup: &GraphSetup) -> Vars {
         velocities: Vec::new(),
         bias: None,
         imu_from_camera: None,
+        gravity_in_world: None,
         flange_from_camera: None,
         world_from_base: None,
         clock_offset_s: None,
@@ -153,6 +155,7 @@ fn add_variables(problem: &mut Problem, setup: &GraphSetup) -> Vars {
             .collect();
         vars.bias = Some(problem.add_variable(Vec6::zeros()));
         vars.imu_from_camera = Some(problem.add_variable(imu.imu_from_camera));
+        vars.gravity_in_world = Some(problem.add_variable(imu.gravity_in_world));
     }
     if let Some(robot) = &setup.robot {
         vars.flange_from_camera = Some(problem.add_variable(robot.flange_from_camera));
@@ -237,6 +240,7 @@ fn add_imu_edges(
             vel_j: vars.velocities[i + 1],
             bias,
             imu_from_camera: y,
+            gravity_in_world: vars.gravity_in_world,
             pim,
         };
         problem.add_factor(factor, &info, RobustKernel::None)?;
@@ -255,6 +259,26 @@ fn add_imu_edges(
         &diag_information(&bias_sigmas),
         RobustKernel::None,
     )?;
+    // Gravity: its magnitude is known; its direction is refined around the
+    // closed-form estimate, which an accelerometer bias tilts (a 0.1 m/s²
+    // bias tilts it by 0.6°) and which the device's rotation during the scan
+    // separates from the bias.
+    if let Some(g) = vars.gravity_in_world {
+        problem.add_factor(
+            GravityMagnitudeFactor {
+                gravity_in_world: g,
+                magnitude_mps2: imu.gravity_in_world.norm(),
+            },
+            &DMatrix::from_element(1, 1, 1e6),
+            RobustKernel::None,
+        )?;
+        let s = config.gravity_direction_prior_sigma_rad * imu.gravity_in_world.norm();
+        problem.add_factor(
+            PriorVector::new(g, imu.gravity_in_world),
+            &(DMatrix::identity(3, 3) / (s * s)),
+            RobustKernel::None,
+        )?;
+    }
     let s = (
         config.imu_lever_arm_prior_sigma_m,
         config.imu_rotation_prior_sigma_rad,
@@ -377,6 +401,9 @@ fn collect(
         calibration.accel_bias_mps2 = Some(bias.fixed_rows::<3>(0).into_owned());
         calibration.gyro_bias_radps = Some(bias.fixed_rows::<3>(3).into_owned());
         calibration.imu_from_camera = Some(*problem.value(y)?);
+    }
+    if let Some(g) = vars.gravity_in_world {
+        calibration.gravity_in_world_mps2 = Some(*problem.value(g)?);
     }
     if let (Some(x), Some(wb), Some(tau), Some(robot)) = (
         vars.flange_from_camera,

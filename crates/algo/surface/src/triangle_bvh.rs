@@ -206,6 +206,48 @@ impl TriangleBvh {
     }
 }
 
+impl TriangleBvh {
+    /// Whether the ray `origin + t·dir` hits any triangle with
+    /// `t_min < t < t_max`: an occlusion query, which stops at the first hit
+    /// it meets instead of searching for the nearest (as [`Self::first_hit`]
+    /// does) and allocates nothing.
+    pub fn any_hit(&self, origin: &Vec3, dir: &Vec3, t_min: f64, t_max: f64) -> bool {
+        if self.corners.is_empty() {
+            return false;
+        }
+        let inv = dir.map(|d| 1.0 / d);
+        // A median-split tree over at most 2^32 triangles is far shallower
+        // than this; a deeper one falls back to the allocating search.
+        let mut stack = [0u32; 96];
+        let mut top = 1usize;
+        while top > 0 {
+            top -= 1;
+            let node = &self.nodes[stack[top] as usize];
+            if !ray_box(origin, &inv, &node.lo, &node.hi, t_min, t_max) {
+                continue;
+            }
+            if node.count > 0 {
+                for &t in &self.order[node.first as usize..(node.first + node.count) as usize] {
+                    let c = &self.corners[t as usize];
+                    if let Some(hit) = ray_triangle(origin, dir, &c[0], &c[1], &c[2])
+                        && hit > t_min
+                        && hit < t_max
+                    {
+                        return true;
+                    }
+                }
+            } else if top + 2 <= stack.len() {
+                stack[top] = node.first;
+                stack[top + 1] = node.first + 1;
+                top += 2;
+            } else {
+                return self.first_hit(origin, dir, t_min, t_max).is_some();
+            }
+        }
+        false
+    }
+}
+
 fn box_distance_sq(lo: &Vec3, hi: &Vec3, p: &Vec3) -> f64 {
     let d = (lo - p).sup(&Vec3::zeros()).sup(&(p - hi));
     d.norm_squared()
@@ -377,6 +419,15 @@ mod tests {
                     assert!((t - brute).abs() < 1e-12);
                 }
                 None => assert!(brute.is_infinite()),
+            }
+            // The occlusion query agrees with brute force for a segment that
+            // ends before, and one that ends after, the nearest hit.
+            for t_max in [0.5 * brute.min(3.0), brute + 1e-6, f64::INFINITY] {
+                assert_eq!(
+                    bvh.any_hit(&o, &d, 0.0, t_max),
+                    brute < t_max,
+                    "t_max {t_max}"
+                );
             }
         }
         assert!(

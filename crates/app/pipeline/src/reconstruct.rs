@@ -13,6 +13,10 @@ use std::path::{Path, PathBuf};
 /// Radius around the point the cameras look at that holds the ear, metres.
 pub const EAR_CROP_RADIUS_M: f64 = 0.035;
 
+/// The TSDF fuses a ball this much larger than the ear region, m, so that the
+/// ear model's crop never meets the edge of the fused surface.
+pub const TSDF_REGION_MARGIN_M: f64 = 0.01;
+
 /// What a reconstruction produced; written as `summary.json`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ReconstructSummary {
@@ -81,12 +85,11 @@ pub fn reconstruct(
     warnings.extend(traj.warnings.iter().cloned());
     let poses: Vec<Se3> = traj.world_from_camera.iter().map(|(_, p)| *p).collect();
 
-    let fused = timer.run("tsdf", rec.frames.len() as u64, |p| {
-        fuse(&rec, &poses, config, p)
-    })?;
-
     let region = f2e_surface::estimate_ear_region(&poses, EAR_CROP_RADIUS_M)
         .map_err(|e| PipelineError::stage("ear model", e))?;
+    let fused = timer.run("tsdf", rec.frames.len() as u64, |p| {
+        fuse(&rec, &poses, &region, config, p)
+    })?;
     let ear = timer
         .run("ear model", 0, |_| {
             f2e_surface::ear_model(&fused, &region, &config.ear)
@@ -215,11 +218,20 @@ pub fn reconstruct(
 fn fuse(
     rec: &f2e_io::Recording,
     poses: &[Se3],
+    region: &f2e_surface::EarRegion,
     config: &Config,
     progress: &dyn Progress,
 ) -> Result<TriangleMesh, PipelineError> {
     let mut volume =
         f2e_surface::TsdfVolume::new(&config.tsdf).map_err(|e| PipelineError::stage("tsdf", e))?;
+    // Only the ear region is fused: the ear model keeps nothing else, and the
+    // face and head would cost most of the time and memory.
+    volume
+        .restrict_to_ball(
+            region.center_in_world,
+            region.radius_m + TSDF_REGION_MARGIN_M,
+        )
+        .map_err(|e| PipelineError::stage("tsdf", e))?;
     for (frame, pose) in rec.frames.iter().zip(poses) {
         let rgb = frame
             .image

@@ -6,6 +6,11 @@
 //! `T ⊞ δ` moves `world_from_imu` by `exp(Ad_Y δ)` on the right, so
 //! `∂r/∂δ_T = ∂r/∂δ_W · Ad_Y`; `Y ⊞ δ` moves it by `exp(−Ad_Y δ)`, so
 //! `∂r/∂δ_Y = −(∂r/∂δ_Wi + ∂r/∂δ_Wj) · Ad_Y`.
+//!
+//! Gravity may be a variable too: the preintegration used `g₀` (its
+//! parameters'); with `g = g₀ + Δg`, `r_v` gains `−R_iᵀ Δg Δt` and `r_p`
+//! gains `−½ R_iᵀ Δg Δt²` (exactly: gravity enters linearly), whose rotation
+//! derivatives join `∂r/∂δ_Wi`.
 
 use super::to_dmatrix;
 use f2e_geom::{Se3, Vec3, Vec6};
@@ -28,6 +33,9 @@ pub struct ImuFactor {
     pub bias: VarId<Vec6>,
     /// `imu_from_camera`.
     pub imu_from_camera: VarId<Se3>,
+    /// Gravity in the world frame, m/s², when it is estimated; `None` uses
+    /// the preintegration's.
+    pub gravity_in_world: Option<VarId<Vec3>>,
     /// The preintegrated measurement.
     pub pim: PreintegratedImu,
 }
@@ -37,14 +45,16 @@ impl Factor for ImuFactor {
         "imu"
     }
     fn keys(&self) -> Vec<VarKey> {
-        vec![
+        let mut keys = vec![
             self.pose_i.key(),
             self.vel_i.key(),
             self.pose_j.key(),
             self.vel_j.key(),
             self.bias.key(),
             self.imu_from_camera.key(),
-        ]
+        ];
+        keys.extend(self.gravity_in_world.map(|g| g.key()));
+        keys
     }
     fn residual_dim(&self) -> usize {
         9
@@ -55,7 +65,7 @@ impl Factor for ImuFactor {
         let wi = *values.get(self.pose_i)? * camera_from_imu;
         let wj = *values.get(self.pose_j)? * camera_from_imu;
         let bias = ImuBias::from_vector(values.get(self.bias)?);
-        let r = imu_residual(
+        let mut r = imu_residual(
             &self.pim,
             &wi,
             values.get(self.vel_i)?,
@@ -63,20 +73,42 @@ impl Factor for ImuFactor {
             values.get(self.vel_j)?,
             &bias,
         );
+        let mut d_gravity = None;
+        if let Some(g) = self.gravity_in_world {
+            let dg = values.get(g)? - self.pim.params().gravity_in_world;
+            let dt = self.pim.delta_t_s();
+            let r_i_t = wi.rotation.inverse().matrix();
+            let dv = -(r_i_t * dg) * dt;
+            let dp = dv * (0.5 * dt);
+            for (row, d) in [(3, dv), (6, dp)] {
+                let mut block = r.residual.fixed_rows_mut::<3>(row);
+                block += d;
+                // (R_i Exp(φ))ᵀ x = R_iᵀ x + [R_iᵀ x]× φ.
+                let mut rot = r.d_pose_i.fixed_view_mut::<3, 3>(row, 3);
+                rot += f2e_geom::lie::hat(&d);
+            }
+            let mut jg = nalgebra::SMatrix::<f64, 9, 3>::zeros();
+            jg.fixed_view_mut::<3, 3>(3, 0).copy_from(&(-r_i_t * dt));
+            jg.fixed_view_mut::<3, 3>(6, 0)
+                .copy_from(&(-r_i_t * (0.5 * dt * dt)));
+            d_gravity = Some(to_dmatrix(&jg));
+        }
         let ad_y = y.adjoint();
         let d_ti = r.d_pose_i * ad_y;
         let d_tj = r.d_pose_j * ad_y;
         let d_y = -(r.d_pose_i + r.d_pose_j) * ad_y;
+        let mut jacobians = vec![
+            to_dmatrix(&d_ti),
+            to_dmatrix(&r.d_vel_i),
+            to_dmatrix(&d_tj),
+            to_dmatrix(&r.d_vel_j),
+            to_dmatrix(&r.d_bias_i),
+            to_dmatrix(&d_y),
+        ];
+        jacobians.extend(d_gravity);
         Ok(Linearization {
             residual: DVector::from_column_slice(r.residual.as_slice()),
-            jacobians: vec![
-                to_dmatrix(&d_ti),
-                to_dmatrix(&r.d_vel_i),
-                to_dmatrix(&d_tj),
-                to_dmatrix(&r.d_vel_j),
-                to_dmatrix(&r.d_bias_i),
-                to_dmatrix(&d_y),
-            ],
+            jacobians,
         })
     }
 }
@@ -109,8 +141,37 @@ mod tests {
             bias: problem.add_variable(Vec6::new(0.01, -0.02, 0.03, 0.001, 0.002, -0.003)),
             imu_from_camera: problem
                 .add_variable(Se3::exp(&Vec6::new(0.01, 0.008, -0.003, 0.1, -1.5, 0.05))),
+            gravity_in_world: None,
             pim,
         };
         assert_factor_jacobians(&factor, problem.values(), 1e-5);
+        // With gravity as a variable, away from the preintegration's.
+        let with_gravity = ImuFactor {
+            gravity_in_world: Some(problem.add_variable(Vec3::new(0.3, -0.2, -9.78))),
+            ..factor
+        };
+        assert_factor_jacobians(&with_gravity, problem.values(), 1e-5);
+        // The gravity variable acts exactly as preintegrating with that gravity.
+        let g1 = Vec3::new(0.3, -0.2, -9.78);
+        let mut pim1 =
+            PreintegratedImu::new(PreintegrationParams::with_gravity(g1), ImuBias::zero());
+        for k in 0..20 {
+            let t = k as f64 * 0.01;
+            pim1.integrate(
+                &Vec3::new(0.3 * t, 9.7, 0.2),
+                &Vec3::new(0.2, -0.1 + t, 0.3),
+                0.01,
+            );
+        }
+        let fixed = ImuFactor {
+            gravity_in_world: None,
+            pim: pim1,
+            ..with_gravity.clone()
+        };
+        let (a, b) = (
+            with_gravity.linearize(problem.values()).unwrap().residual,
+            fixed.linearize(problem.values()).unwrap().residual,
+        );
+        assert!((&a - &b).norm() < 1e-12, "{a} vs {b}");
     }
 }

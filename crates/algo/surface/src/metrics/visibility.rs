@@ -77,8 +77,7 @@ pub fn visible_triangles(
                         return false;
                     }
                     let dir = -to_eye / dist;
-                    bvh.first_hit(&eye, &dir, 0.0, dist - config.occlusion_tolerance_m)
-                        .is_none()
+                    !bvh.any_hit(&eye, &dir, 0.0, dist - config.occlusion_tolerance_m)
                 })
         })
         .collect()

@@ -175,6 +175,7 @@ impl TsdfVolume {
         let steps = (2.0 * trunc / (0.5 * block)).ceil().max(1.0) as i64;
         let rows: Vec<usize> = (0..depth_m.len() / width.max(1)).step_by(stride).collect();
         let eye = world_from_camera.translation;
+        let region = self.region;
         let mut keys: Vec<[i64; 3]> = rows
             .par_iter()
             .flat_map_iter(|&row| {
@@ -188,6 +189,11 @@ impl TsdfVolume {
                     let z = depth_m[i] as f64;
                     let p_in_camera = camera.back_project_pixel(col as u32, row as u32, z);
                     let p = world_from_camera.transform_point(&p_in_camera);
+                    if let Some((c, r)) = region
+                        && (p - c).norm_squared() > r * r
+                    {
+                        continue;
+                    }
                     // Along the ray, from the reading -trunc to +trunc in z.
                     let dir = (p - eye) / z;
                     for (k, seen) in last.iter_mut().enumerate() {

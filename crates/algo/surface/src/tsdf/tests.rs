@@ -76,6 +76,54 @@ fn sphere_from_many_views_is_within_a_fraction_of_a_voxel() {
 }
 
 #[test]
+fn a_region_ball_fuses_the_same_surface_inside_and_nothing_far_outside() {
+    let config = TsdfConfig {
+        voxel_size_m: 0.001,
+        ..TsdfConfig::default()
+    };
+    let (center, radius) = (Vec3::new(0.002, -0.001, 0.004), 0.03);
+    let cam = camera(160);
+    let poses = cap_cameras(center, Vec3::new(0.3, -0.2, 1.0), 0.25, 1.2, 6);
+    let ball_center = center + Vec3::new(0.3, -0.2, 1.0).normalize() * radius;
+    let ball_radius = 0.012;
+    let mut full = TsdfVolume::new(&config).unwrap();
+    let mut ball = TsdfVolume::new(&config).unwrap();
+    ball.restrict_to_ball(ball_center, ball_radius).unwrap();
+    for pose in &poses {
+        let depth = render_spheres(&cam, pose, &[(center, radius)]);
+        for v in [&mut full, &mut ball] {
+            v.integrate(&depth, cam.width, cam.height, &cam, pose, None)
+                .unwrap();
+        }
+    }
+    assert!(ball.block_count() * 4 < full.block_count());
+    let (a, b) = (full.extract_mesh(), ball.extract_mesh());
+    // Nothing beyond the ball and the blocks its edge touches.
+    let reach = ball_radius + 2.0 * full.derived().block_size_m * 3f64.sqrt();
+    assert!(b.vertices.iter().all(|p| (p - ball_center).norm() < reach));
+    // Inside, the very same vertices (up to rounding).
+    let inner: Vec<&Vec3> = a
+        .vertices
+        .iter()
+        .filter(|p| (*p - ball_center).norm() < ball_radius - 0.003)
+        .collect();
+    assert!(inner.len() > 100, "{} inner vertices", inner.len());
+    for p in inner {
+        let d = b
+            .vertices
+            .iter()
+            .map(|q| (q - p).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(d < 1e-9, "vertex {p:?} is {d} m from the restricted mesh");
+    }
+    assert!(ball.restrict_to_ball(Vec3::zeros(), 0.0).is_err());
+    assert!(
+        ball.restrict_to_ball(Vec3::new(f64::NAN, 0.0, 0.0), 0.01)
+            .is_err()
+    );
+}
+
+#[test]
 fn memory_is_sparse() {
     let config = TsdfConfig {
         voxel_size_m: 0.0005,

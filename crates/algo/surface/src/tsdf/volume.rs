@@ -49,6 +49,9 @@ pub struct TsdfVolume {
     pub(crate) index: IntMap<u64, u32>,
     pub(crate) frames_integrated: usize,
     pub(crate) has_color: bool,
+    /// Readings outside this ball (centre in the world, radius m) allocate
+    /// nothing; see [`TsdfVolume::restrict_to_ball`].
+    pub(crate) region: Option<(f2e_geom::Vec3, f64)>,
 }
 
 impl std::fmt::Debug for TsdfVolume {
@@ -72,7 +75,29 @@ impl TsdfVolume {
             index: IntMap::default(),
             frames_integrated: 0,
             has_color: false,
+            region: None,
         })
+    }
+
+    /// From now on, only readings within `radius_m` of `center_in_world`
+    /// allocate blocks: the surface is fused inside that ball (plus the
+    /// blocks its edge touches) and the rest of each frame costs nothing. For
+    /// an ear scan, the ball around the ear the cameras converge on.
+    pub fn restrict_to_ball(
+        &mut self,
+        center_in_world: f2e_geom::Vec3,
+        radius_m: f64,
+    ) -> Result<(), SurfaceError> {
+        if !(center_in_world.iter().all(|v| v.is_finite())
+            && radius_m.is_finite()
+            && radius_m > 0.0)
+        {
+            return Err(SurfaceError::InvalidConfig(format!(
+                "region ball at {center_in_world:?} with radius {radius_m} m: need a finite centre and a positive radius"
+            )));
+        }
+        self.region = Some((center_in_world, radius_m));
+        Ok(())
     }
 
     /// The configuration in use.
