@@ -9,8 +9,13 @@
 //!
 //! `plug = max(-(d_skin + fit), min(max(face, min(concha, canal)), tab))`,
 //! then `max(plug, -vent)`, the component holding the deepest interior
-//! sample, then marching cubes and the mesh checks. The skin distance takes
-//! its sign from the winding number (robust on soups of surface pieces).
+//! sample (sealed voids filled), marching cubes, a morphological opening
+//! (fins and feather edges thinner than a ball go), and the mesh checks.
+//!
+//! The skin distance is exact within a band and its sign is checked: small
+//! pockets of wrong sign (the closest feature's normal on a soup of surface
+//! pieces) are outvoted by [`crate::sign_repair`], and points behind a hole
+//! of the ear model count as tissue, so the plug never fills what may be skin.
 
 use f2e_geom::mesh_checks::{MeshReport, check_mesh};
 use f2e_geom::{TriangleMesh, Vec3};
@@ -19,6 +24,7 @@ use rayon::prelude::*;
 use crate::anatomy::{EarAnatomy, orthonormal_pair};
 use crate::bvh::TriangleBvh;
 use crate::error::EarplugError;
+use crate::opening::opened_field;
 use crate::orientation::orient_consistently;
 use crate::primitives::{capped_cylinder, capsule, half_space, segment_distance};
 use crate::sdf_grid::SdfGrid;
@@ -40,6 +46,9 @@ const SIGN_FAR_VOXELS: f64 = 1.0;
 /// it, count as tissue (nearer ones, e.g. at the seams of a surface soup, keep
 /// the boundary vote and the sign repair).
 const BEHIND_HOLE_VOXELS: f64 = 3.0;
+
+/// The opened field yields to the raw one within this many voxels.
+const OPENING_SLACK_VOXELS: f64 = 0.3;
 
 /// Vertices closer than this to the faceplate plane belong to its rim band.
 const FACEPLATE_RIM_BAND_M: f64 = 1e-3;
@@ -72,6 +81,11 @@ pub struct EarplugConfig {
     pub tab_radius_m: f64,
     /// Signed-distance grid spacing (surface accuracy is a fraction of it).
     pub voxel_size_m: f64,
+    /// Radius of the morphological opening applied last: fins, feather edges
+    /// and necks thinner than twice this go (fragile in silicone, undercuts in
+    /// the mould), convex edges are rounded to it; 0 keeps the raw solid. The
+    /// opened plug lies inside the raw one, so it fits no tighter.
+    pub opening_radius_m: f64,
 }
 
 impl Default for EarplugConfig {
@@ -89,6 +103,7 @@ impl Default for EarplugConfig {
             tab_length_m: 5e-3,
             tab_radius_m: 1.5e-3,
             voxel_size_m: 0.2e-3,
+            opening_radius_m: 0.4e-3,
         }
     }
 }
@@ -128,6 +143,9 @@ impl EarplugConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(what, v));
             }
+        }
+        if !(self.opening_radius_m.is_finite() && (0.0..3e-3).contains(&self.opening_radius_m)) {
+            return Err(bad("opening_radius_m (0..3 mm)", self.opening_radius_m));
         }
         if !self.faceplate_offset_m.is_finite() {
             return Err(bad("faceplate_offset_m", self.faceplate_offset_m));
@@ -398,6 +416,18 @@ pub fn build_earplug(
     // air) would be voids in the plug.
     let filled = grid.fill_cavities();
     tracing::debug!(dims = ?grid.dims, kept, filled, "earplug grid");
+    if config.opening_radius_m > 0.0 {
+        // Intersected with the raw field: where the opening changes nothing
+        // the raw surface stays (no second resampling of the skin contact).
+        let raw = grid.extract()?;
+        let opened = opened_field(&raw, config.opening_radius_m, &grid)?;
+        // The opened field's own resampling drift (a fraction of a voxel)
+        // must not pull the contact surface in.
+        let slack = (OPENING_SLACK_VOXELS * voxel) as f32;
+        for (v, o) in grid.values.iter_mut().zip(&opened.values) {
+            *v = v.max(*o - slack);
+        }
+    }
     let mut mesh = grid.extract()?;
     let checks = check_mesh(&mesh);
     if !checks.is_solid() {

@@ -11,6 +11,7 @@
 //! | [`earplug`] | [`build_earplug`] with [`EarplugConfig`] / [`EarplugResult`]: the plug solid (fit allowance, tapered canal tip, vent, pull tab) |
 //! | [`mould`] | [`build_mould`] with [`MouldConfig`] / [`MouldResult`]: a two-part casting mould with keys, sprue and vents |
 //! | [`mould_core`] | [`MouldCore`]: straight core pins that form the vent bore in the cast |
+//! | [`opening`] | [`opening::open_solid`]: morphological opening (fins and feather edges thinner than a ball go) |
 //! | [`bvh`] | [`TriangleBvh`]: closest point, pseudonormal signed distance and ray hits on a triangle mesh |
 //! | [`closest_point_triangle`] | closest point on one triangle and its feature |
 //! | [`sdf_grid`] | [`SdfGrid`]: dense sampling, connected-component selection, marching-cubes extraction |
@@ -28,6 +29,7 @@ pub mod earplug;
 pub mod error;
 pub mod mould;
 pub mod mould_core;
+pub mod opening;
 pub mod orientation;
 pub mod primitives;
 pub mod sdf_grid;

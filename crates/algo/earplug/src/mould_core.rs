@@ -85,17 +85,21 @@ pub(crate) fn banded_distance_grid(
     voxel_m: f64,
     band_m: f64,
 ) -> Result<SdfGrid, EarplugError> {
-    let mut grid = SdfGrid::sample(lo, hi, voxel_m, 2, |p| {
-        bvh.signed_distance(p, band_m).unwrap_or(f64::INFINITY)
-    })?;
-    let repair = repair_signs(&mut grid.values, grid.dims, 0.5 * voxel_m, band_m);
+    let layout = SdfGrid::sample(lo, hi, voxel_m, 2, |_| 0.0)?;
+    Ok(banded_distance_on(bvh, &layout, band_m))
+}
+
+/// [`banded_distance_grid`] on the sample layout of `layout`.
+pub(crate) fn banded_distance_on(bvh: &TriangleBvh, layout: &SdfGrid, band_m: f64) -> SdfGrid {
+    let mut grid = layout.map(|p, _| bvh.signed_distance(p, band_m).unwrap_or(f64::INFINITY));
+    let repair = repair_signs(&mut grid.values, grid.dims, 0.5 * grid.voxel_size_m, band_m);
     let [nx, ny, _] = grid.dims;
     for &i in &repair.unresolved {
         let p = grid.position(i % nx, (i / nx) % ny, i / (nx * ny));
         let side = bvh.signed_distance(&p, f64::INFINITY).unwrap_or(band_m);
         grid.values[i] = band_m.copysign(side) as f32;
     }
-    Ok(grid)
+    grid
 }
 
 /// The cavity the mould is built around: `plug` with the pins' bores filled,
