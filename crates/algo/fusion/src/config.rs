@@ -37,9 +37,15 @@ pub struct FusionConfig {
     pub loop_min_frame_gap: usize,
     /// At most this many loop closures per frame.
     pub loop_max_per_frame: usize,
-    /// Robot pose factor: translation noise of the kinematic camera pose, m.
+    /// Robot pose factor: joint-angle noise, rad, mapped through the arm's
+    /// Jacobian into a full 6x6 covariance of the kinematic camera pose.
+    /// Default 1 mrad (domain-facts: ~0.001 rad encoder noise).
+    pub robot_joint_sigma_rad: f64,
+    /// Robot pose factor: isotropic translation noise added to the joint
+    /// noise (kinematic model and hand-eye errors), m. Default 0.2 mm.
     pub robot_translation_sigma_m: f64,
-    /// Robot pose factor: rotation noise, rad.
+    /// Robot pose factor: isotropic rotation noise added likewise, rad.
+    /// Default 0.5 mrad.
     pub robot_rotation_sigma_rad: f64,
     /// Search range of the joint-log clock offset around the start-aligned
     /// guess, s.
@@ -90,8 +96,9 @@ impl Default for FusionConfig {
             loop_max_angle_deg: 15.0,
             loop_min_frame_gap: 10,
             loop_max_per_frame: 2,
-            robot_translation_sigma_m: 5e-4,
-            robot_rotation_sigma_rad: 2e-3,
+            robot_joint_sigma_rad: 1e-3,
+            robot_translation_sigma_m: 2e-4,
+            robot_rotation_sigma_rad: 5e-4,
             max_joint_clock_offset_s: 3.0,
             max_imu_time_offset_s: 0.2,
             recalibrate_on_vision_graph: true,
@@ -125,6 +132,7 @@ impl FusionConfig {
                 false,
             ),
             ("outlier_chi2_ratio", self.outlier_chi2_ratio, false),
+            ("robot_joint_sigma_rad", self.robot_joint_sigma_rad, true),
             (
                 "robot_translation_sigma_m",
                 self.robot_translation_sigma_m,

@@ -314,13 +314,34 @@ fn add_robot_factors(
         config.robot_translation_sigma_m,
         config.robot_rotation_sigma_rad,
     );
-    let info = diag_information(&Vec6::new(st, st, st, sr, sr, sr));
+    let floor = nalgebra::SMatrix::<f64, 6, 6>::from_diagonal(&Vec6::new(
+        st * st,
+        st * st,
+        st * st,
+        sr * sr,
+        sr * sr,
+        sr * sr,
+    ));
+    let camera_from_flange_ad = robot.flange_from_camera.inverse().adjoint();
+    let sq = config.robot_joint_sigma_rad;
     let mut count = 0;
     for (i, &t) in setup.frame_timestamps_ns.iter().enumerate() {
         let frame_time_s = robot.track.relative_s(t + robot.clock_offset_ns);
         if !robot.track.contains(frame_time_s) {
             continue;
         }
+        // Joint noise through the kinematics: F(q + dq) = F exp(J dq), so the
+        // camera pose moves by exp(Ad(X⁻¹) J dq); its covariance is strongly
+        // correlated (a base-joint error swings the camera about the base), which
+        // an isotropic model throws away. Plus the isotropic floor.
+        let q = robot.track.joints_at(frame_time_s);
+        let a = camera_from_flange_ad * robot.track.model().jacobian(&q);
+        let cov = a * a.transpose() * (sq * sq) + floor;
+        let Some(info6) = cov.try_inverse() else {
+            continue;
+        };
+        let info6 = (info6 + info6.transpose()) * 0.5;
+        let info = DMatrix::from_column_slice(6, 6, info6.as_slice());
         let factor = RobotPoseFactor {
             pose: vars.poses[i],
             world_from_base: wb,
