@@ -101,7 +101,11 @@ pub fn reconstruct(
             ear_center: region.center_in_world,
             outward: region.outward_in_world,
         };
-        let anatomy = f2e_earplug::detect_anatomy(&ear.mesh, Some(&hint))
+        // The ear's own shape first: the cameras' mean direction is only a
+        // rough outward (about 8° off on the demo), and the plug's faceplate
+        // follows the outward it is given. The hint is the fallback.
+        let anatomy = f2e_earplug::detect_anatomy(&ear.mesh, None)
+            .or_else(|_| f2e_earplug::detect_anatomy(&ear.mesh, Some(&hint)))
             .map_err(|e| PipelineError::stage("earplug", e))?;
         f2e_earplug::build_earplug(&ear.mesh, &anatomy, &config.earplug)
             .map_err(|e| PipelineError::stage("earplug", e))
@@ -111,7 +115,14 @@ pub fn reconstruct(
         Some(
             timer
                 .run("mould", 0, |_| {
-                    f2e_earplug::build_mould(&plug.mesh, &config.mould)
+                    // The vent bore is formed by core pins, not moulded as cavity
+                    // (a bent bore is an undercut for either half).
+                    let cores: Vec<f2e_earplug::MouldCore> = plug
+                        .vent
+                        .as_ref()
+                        .map(|v| f2e_earplug::MouldCore::for_vent(v).to_vec())
+                        .unwrap_or_default();
+                    f2e_earplug::build_mould_with_cores(&plug.mesh, &cores, &config.mould)
                 })
                 .map_err(|e| PipelineError::stage("mould", e))?,
         )

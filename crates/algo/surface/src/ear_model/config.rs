@@ -22,7 +22,10 @@ pub struct EarModelConfig {
     pub card_skin_saturation_range: [f32; 2],
     /// A plane is the card only if at least this fraction of the vertices on
     /// it have card colours. Without vertex colours the plane test alone
-    /// decides.
+    /// decides. Default 0.3: the head skin around the card's ear hole lies in
+    /// the card's plane too, so on a well-fused scan only about half of the
+    /// on-plane vertices are card-coloured (50.3 % on the demo; 0.5 missed
+    /// it), while a bare skin plane has almost none.
     pub card_min_color_fraction: f64,
     /// RANSAC iterations of the card-plane search.
     pub card_ransac_iterations: usize,
@@ -55,7 +58,7 @@ impl Default for EarModelConfig {
             card_plane_tolerance_m: 0.0015,
             card_min_vertex_fraction: 0.08,
             card_skin_saturation_range: [0.2, 0.7],
-            card_min_color_fraction: 0.5,
+            card_min_color_fraction: 0.3,
             card_ransac_iterations: 300,
             seed: 0,
             min_component_area_fraction: 0.1,

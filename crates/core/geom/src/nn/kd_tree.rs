@@ -65,6 +65,20 @@ impl NearestNeighbors for KdTree {
         sort_neighbors(out);
     }
 
+    /// kiddo's exact nearest-one query: no allocation, no sort (ICP and the
+    /// information matrix call this once per point per iteration).
+    fn nearest(&self, query: &Vec3) -> Option<Neighbor> {
+        let tree = self.tree.as_ref()?;
+        let r = tree
+            .query(&[query.x, query.y, query.z])
+            .nearest_one::<SquaredEuclidean<f64>>()
+            .execute();
+        Some(Neighbor {
+            index: r.item as usize,
+            distance_sq: r.distance,
+        })
+    }
+
     fn radius(&self, query: &Vec3, radius_m: f64, out: &mut Vec<Neighbor>) {
         out.clear();
         let Some(tree) = &self.tree else { return };
