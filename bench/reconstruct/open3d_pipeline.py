@@ -2,7 +2,8 @@
 """Reference pipeline in stock Open3D 0.20, for the side-by-side benchmark.
 
 Reads a canonical fit2ear recording (FORMAT.md), then:
-FPFH + RANSAC and point-to-plane ICP between consecutive frames (odometry),
+point-to-plane ICP between consecutive frames from the identity, FPFH +
+RANSAC first where that fails (odometry),
 loop edges (ICP from the odometry guess) between all pairs inside groups of
 G frames, Open3D's LM pose-graph optimisation, and a VoxelBlockGrid TSDF.
 Writes trajectory.tum (world_from_camera, seconds) and mesh.ply into --out.
@@ -53,6 +54,14 @@ def main():
         return reg.compute_fpfh_feature(pc, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * a.voxel, max_nn=100))
     feats = [fpfh(pc) for pc in clouds]
     def pair(i, j, init=None):
+        if init is None:
+            # Consecutive frames move a few millimetres: ICP from the identity
+            # first (as fit2ear does), FPFH + RANSAC only when that fails.
+            icp0 = reg.registration_icp(clouds[i], clouds[j], 2 * a.voxel, np.eye(4),
+                                        reg.TransformationEstimationPointToPlane(),
+                                        reg.ICPConvergenceCriteria(max_iteration=30))
+            if icp0.fitness >= 0.6:
+                init = icp0.transformation
         if init is None:
             r = reg.registration_ransac_based_on_feature_matching(
                 clouds[i], clouds[j], feats[i], feats[j], True, 1.5 * a.voxel,
