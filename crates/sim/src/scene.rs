@@ -157,6 +157,32 @@ impl Scene {
         }
     }
 
+    /// The triangles of one material as a mesh of their own (unused vertices
+    /// dropped), normals recomputed.
+    pub fn mesh_of(&self, material: Material) -> TriangleMesh {
+        let mut remap = vec![u32::MAX; self.mesh.vertices.len()];
+        let mut vertices = Vec::new();
+        let mut triangles = Vec::new();
+        for (t, m) in self.mesh.triangles.iter().zip(&self.materials) {
+            if *m != material {
+                continue;
+            }
+            let mut tri = [0u32; 3];
+            for (k, &v) in t.iter().enumerate() {
+                let r = &mut remap[v as usize];
+                if *r == u32::MAX {
+                    *r = vertices.len() as u32;
+                    vertices.push(self.mesh.vertices[v as usize]);
+                }
+                tri[k] = *r;
+            }
+            triangles.push(tri);
+        }
+        let mut mesh = TriangleMesh::new(vertices, triangles);
+        mesh.compute_vertex_normals();
+        mesh
+    }
+
     /// A world point in the ear frame (for texturing the card).
     pub fn world_to_ear(&self, p: &Vec3) -> Vec3 {
         world_to_ear_vec(self.side, p) + self.head_center_in_ear

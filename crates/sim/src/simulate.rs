@@ -7,6 +7,7 @@ use crate::color_render::render_rgb;
 use crate::config::SimConfig;
 use crate::depth_noise::sense_depth;
 use crate::error::SimError;
+use crate::head_mesh::Material;
 use crate::imu_sim::{ImuSimulation, imu_from_camera, simulate_imu};
 use crate::raycast::cast_image;
 use crate::robot_plan::plan_robot_sweep;
@@ -28,8 +29,12 @@ use std::time::Instant;
 pub struct GroundTruthData {
     /// Camera poses at the frames: (frame time in seconds on the frame clock, world_from_camera).
     pub world_from_camera: Vec<(f64, Se3)>,
-    /// The true surface, world frame, metres.
+    /// The true surface of the subject (skin of head and ear), world frame,
+    /// metres.
     pub surface: TriangleMesh,
+    /// The feature card, when there is one (world frame, metres): it is in
+    /// the depth frames and hides skin, but it is not part of the subject.
+    pub card: Option<TriangleMesh>,
     /// Ear landmarks, world frame.
     pub landmarks: Landmarks,
     /// Camera-to-IMU extrinsic.
@@ -389,7 +394,12 @@ fn ground_truth(
     };
     GroundTruthData {
         world_from_camera: poses,
-        surface: p.scene.mesh.clone(),
+        surface: p.scene.mesh_of(Material::Skin),
+        card: p
+            .scene
+            .card
+            .is_some()
+            .then(|| p.scene.mesh_of(Material::Card)),
         landmarks: p.scene.landmarks,
         imu_from_camera: p.plan.imu_from_camera,
         world_from_base: base,
@@ -520,8 +530,14 @@ pub fn simulate_with_scene(
         None => None,
     };
     let gt = ground_truth(config, &p, poses, &imu, joints_true);
-    f2e_io::write_groundtruth(out_dir, &gt.world_from_camera, &gt.surface, &gt.truth)
-        .map_err(werr)?;
+    f2e_io::write_groundtruth(
+        out_dir,
+        &gt.world_from_camera,
+        &gt.surface,
+        gt.card.as_ref(),
+        &gt.truth,
+    )
+    .map_err(werr)?;
     writer.finish(&meta_json(config, &p.plan)).map_err(werr)?;
     Ok(SimSummary {
         out_dir: out_dir.to_path_buf(),

@@ -7,7 +7,16 @@ use f2e_sim::{SimConfig, simulate_in_memory};
 
 fn distances(cfg: &SimConfig) -> (Vec<(f64, f64)>, usize) {
     let (rec, gt) = simulate_in_memory(cfg).expect("simulate");
-    let dist = MeshDistance::new(&gt.surface);
+    // Depth sees the card too: measure against skin and card together.
+    let mut scene = gt.surface.clone();
+    if let Some(card) = &gt.card {
+        let base = scene.vertices.len() as u32;
+        scene.vertices.extend(card.vertices.iter().copied());
+        scene
+            .triangles
+            .extend(card.triangles.iter().map(|t| t.map(|v| v + base)));
+    }
+    let dist = MeshDistance::new(&scene);
     let mut out = Vec::new();
     let mut pixels = 0;
     for (frame, (_, world_from_camera)) in rec.frames.iter().zip(&gt.world_from_camera) {

@@ -90,7 +90,7 @@ fn write_scene(dir: &Path) -> Vec<(f64, Se3)> {
     }
     let surface = f2e_surface::marching_cubes_dense(&values, [n; 3], origin, voxel, 0.0).unwrap();
     let truth = serde_json::json!({ "ear_center_in_world": [0.0, 0.0, 0.0], "ear_outward_in_world": [0.0, 0.0, 1.0] });
-    f2e_io::write_groundtruth(dir, &poses, &surface, &truth).unwrap();
+    f2e_io::write_groundtruth(dir, &poses, &surface, None, &truth).unwrap();
     poses
 }
 

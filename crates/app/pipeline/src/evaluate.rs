@@ -73,6 +73,19 @@ impl EvalReport {
     }
 }
 
+/// `reference` with the occluders' triangles appended after its own.
+fn with_occluders(reference: &TriangleMesh, occluders: Option<&TriangleMesh>) -> TriangleMesh {
+    let Some(o) = occluders else {
+        return reference.clone();
+    };
+    let base = reference.vertices.len() as u32;
+    let mut vertices = reference.vertices.clone();
+    vertices.extend(o.vertices.iter().copied());
+    let mut triangles = reference.triangles.clone();
+    triangles.extend(o.triangles.iter().map(|t| t.map(|v| v + base)));
+    TriangleMesh::new(vertices, triangles)
+}
+
 fn vec3_of(v: &serde_json::Value) -> Option<Vec3> {
     let a = v.as_array()?;
     Some(Vec3::new(
@@ -124,12 +137,17 @@ pub fn evaluate_outputs(
                         .iter()
                         .map(|(_, p)| (*cam, *p))
                         .collect();
-                    f2e_surface::metrics::visible_triangles(
-                        reference,
+                    // The card (if any) hides skin from the cameras: it takes
+                    // part in the visibility test but is not to be reconstructed.
+                    let scene = with_occluders(reference, gt.occluders.as_ref());
+                    let mut seen = f2e_surface::metrics::visible_triangles(
+                        &scene,
                         &views,
                         Some((center, EAR_REGION_RADIUS_M)),
                         &Default::default(),
-                    )
+                    );
+                    seen.truncate(reference.triangles.len());
+                    seen
                 });
                 let config = f2e_surface::metrics::SurfaceMetricsConfig {
                     thresholds_m: SURFACE_THRESHOLDS_M.to_vec(),

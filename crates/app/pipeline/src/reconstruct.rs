@@ -111,6 +111,17 @@ pub fn reconstruct(
             .map_err(|e| PipelineError::stage("earplug", e))
     })?;
 
+    // A plug that barely enters the canal passes every solid check but will
+    // not seal or stay in: say so rather than hand it over silently.
+    if plug.canal_length_m < 0.5 * config.earplug.canal_length_m {
+        warnings.push(format!(
+            "the earplug enters the canal only {:.1} mm of the {:.1} mm asked for ({:.0} mm³): the canal entrance \
+             was probably not found on the ear model; check the plug before printing",
+            plug.canal_length_m * 1e3,
+            config.earplug.canal_length_m * 1e3,
+            plug.volume_m3 * 1e9
+        ));
+    }
     let mould = if config.output.mould {
         Some(
             timer

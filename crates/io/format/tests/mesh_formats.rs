@@ -231,11 +231,23 @@ fn groundtruth_round_trips() {
     assert!(read_groundtruth(d.path()).expect("none").is_none());
     let truth =
         serde_json::json!({"clock_offset_ns": 1234, "gyro_bias_radps": [0.001, 0.0, -0.002]});
-    write_groundtruth(d.path(), &poses(), &octahedron(), &truth).expect("write");
+    write_groundtruth(d.path(), &poses(), &octahedron(), None, &truth).expect("write");
     let gt = read_groundtruth(d.path()).expect("read").expect("some");
     assert_eq!(gt.world_from_camera.len(), 5);
     assert_eq!(gt.truth, truth);
     assert_eq!(gt.surface.expect("surface").triangles.len(), 8);
+    assert!(gt.occluders.is_none());
+    // A card beside the skin reads back as an occluder.
+    write_groundtruth(
+        d.path(),
+        &poses(),
+        &octahedron(),
+        Some(&octahedron()),
+        &truth,
+    )
+    .expect("write");
+    let gt = read_groundtruth(d.path()).expect("read").expect("some");
+    assert_eq!(gt.occluders.expect("card").triangles.len(), 8);
 }
 
 /// evo (the reference trajectory tool) must read our TUM files.

@@ -29,15 +29,16 @@ struct Row {
     summary: Option<serde_json::Value>,
 }
 
-fn metric(s: &serde_json::Value, path: &[&str]) -> String {
-    let mut v = s;
-    for p in path {
-        match v.get(p) {
-            Some(x) => v = x,
-            None => return String::new(),
-        }
-    }
-    v.as_f64().map(|x| format!("{x:.4}")).unwrap_or_default()
+/// The number at `path` in a summary, if there is one.
+fn number(s: &serde_json::Value, path: &[&str]) -> Option<f64> {
+    path.iter().try_fold(s, |v, p| v.get(p))?.as_f64()
+}
+
+/// `number` scaled and formatted, empty when missing.
+fn cell(s: &serde_json::Value, path: &[&str], scale: f64, decimals: usize) -> String {
+    number(s, path)
+        .map(|x| format!("{:.*}", decimals, x * scale))
+        .unwrap_or_default()
 }
 
 fn one(rec: &Path, out: &Path, config: &f2e_pipeline::Config, force: bool) -> Row {
@@ -106,6 +107,8 @@ pub fn run(args: BatchArgs) -> anyhow::Result<()> {
         "chamfer_mm",
         "completeness_0.5mm",
         "earplug_mm3",
+        "canal_mm",
+        "min_wall_mm",
     ];
     let mut csv = header.join(",") + "\n";
     let mut md = format!(
@@ -116,30 +119,31 @@ pub fn run(args: BatchArgs) -> anyhow::Result<()> {
     let mut ok = 0;
     for r in &rows {
         let s = r.summary.clone().unwrap_or(serde_json::Value::Null);
-        let ate = metric(&s, &["eval", "trajectory", "ate_m", "rmse"])
-            .parse::<f64>()
-            .map(|x| format!("{:.4}", x * 1e3))
-            .unwrap_or_default();
-        let chamfer = metric(&s, &["eval", "surface", "chamfer_m"])
-            .parse::<f64>()
-            .map(|x| format!("{:.4}", x * 1e3))
-            .unwrap_or_default();
+        // The 0.5 mm entry of the completeness thresholds.
         let completeness = s
-            .pointer("/eval/surface/completeness_fraction/1")
-            .and_then(|v| v.as_f64())
+            .pointer("/eval/surface/thresholds")
+            .and_then(|v| v.as_array())
+            .and_then(|a| {
+                a.iter().find(|t| {
+                    t.get("threshold_m")
+                        .and_then(|x| x.as_f64())
+                        .is_some_and(|x| (x - 0.5e-3).abs() < 1e-9)
+                })
+            })
+            .and_then(|t| t.get("completeness")?.as_f64())
             .map(|x| format!("{x:.3}"))
             .unwrap_or_default();
         let cells = [
             r.name.clone(),
             r.status.clone(),
-            metric(&s, &["frames"])
-                .trim_end_matches(".0000")
-                .to_string(),
-            metric(&s, &["total_seconds"]),
-            ate,
-            chamfer,
+            cell(&s, &["frames"], 1.0, 0),
+            cell(&s, &["total_seconds"], 1.0, 1),
+            cell(&s, &["eval", "trajectory", "ate_m", "rmse"], 1e3, 3),
+            cell(&s, &["eval", "surface", "chamfer_m"], 1e3, 3),
             completeness,
-            metric(&s, &["earplug", "volume_mm3"]),
+            cell(&s, &["earplug", "volume_mm3"], 1.0, 0),
+            cell(&s, &["earplug", "canal_length_mm"], 1.0, 1),
+            cell(&s, &["earplug", "min_wall_thickness_mm"], 1.0, 2),
         ];
         ok += usize::from(r.status.starts_with("ok"));
         csv += &(cells.join(",") + "\n");
