@@ -60,6 +60,10 @@ pub struct FusionConfig {
     /// reported in `calibration.json`), ns; it is then used as is instead of
     /// being estimated. Default: none (estimated).
     pub known_imu_time_offset_ns: Option<i64>,
+    /// Refine the IMU time offset by minimising the solved full graph's cost
+    /// within this range around the angular-speed correlation estimate, s
+    /// (about 16 graph solves). 0 disables it. Default 0.04.
+    pub imu_offset_profile_range_s: f64,
     /// Estimate the joint-log clock offset inside the graph too.
     pub refine_clock_offset: bool,
     /// Frames between the two poses of a hand-eye / camera-IMU motion pair.
@@ -103,6 +107,7 @@ impl Default for FusionConfig {
             max_imu_time_offset_s: 0.2,
             recalibrate_on_vision_graph: true,
             known_imu_time_offset_ns: None,
+            imu_offset_profile_range_s: 0.04,
             refine_clock_offset: true,
             calibration_step_frames: 5,
             gravity_mps2: 9.81,
@@ -149,6 +154,11 @@ impl FusionConfig {
                 false,
             ),
             ("max_imu_time_offset_s", self.max_imu_time_offset_s, false),
+            (
+                "imu_offset_profile_range_s",
+                self.imu_offset_profile_range_s,
+                true,
+            ),
             ("gravity_mps2", self.gravity_mps2, false),
             (
                 "gravity_direction_prior_sigma_rad",

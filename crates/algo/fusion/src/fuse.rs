@@ -22,6 +22,7 @@ use f2e_imu::{
 };
 use f2e_register::{PreparedCloud, RegistrationConfig};
 use f2e_robot::RobotModel;
+use rayon::prelude::*;
 use std::sync::Arc;
 
 /// The plain inputs of [`fuse`].
@@ -100,6 +101,7 @@ pub fn fuse(
     // 6. Calibrate again against the registration-only pose graph (every
     //    edge, far steadier rotations than the consecutive chain: the
     //    time offsets depend on them), then the full graph.
+    let mut calibration_poses = chain.clone();
     if config.recalibrate_on_vision_graph && (sensors.imu.is_some() || sensors.robot.is_some()) {
         let vision_only = GraphSetup {
             frame_timestamps_ns: times.to_vec(),
@@ -111,6 +113,7 @@ pub fn fuse(
         match solve_graph(&vision_only, &edges, config) {
             Ok(v) => {
                 let again = calibrate_sensors(input, &v.world_from_camera, config);
+                calibration_poses = v.world_from_camera;
                 tracing::info!(
                     "recalibrated on the registration-only graph: IMU offset {:?} -> {:?} ns, arm clock {:?} -> {:?} ns",
                     sensors.calibration.imu_time_offset_ns,
@@ -129,6 +132,33 @@ pub fn fuse(
             )),
         }
     }
+    // 7. The IMU time offset by the full graph's own consistency: the
+    //    angular-speed correlation is only as good as the registration
+    //    rotations (often 5-15 ms off), while the solved graph's cost has a
+    //    sharp minimum at the true offset.
+    if config.imu_offset_profile_range_s > 0.0
+        && config.known_imu_time_offset_ns.is_none()
+        && sensors.imu.is_some()
+        && let Some(start) = sensors.calibration.imu_time_offset_ns
+    {
+        let t = std::time::Instant::now();
+        let correlation = sensors.calibration.imu_time_offset_correlation;
+        let (best, evaluations) =
+            profile_imu_time_offset(input, &calibration_poses, &edges, config, start);
+        if let Some((offset_ns, _)) = best {
+            tracing::info!(
+                "IMU time offset by graph cost: {start} -> {offset_ns} ns ({evaluations} solves, {:.2} s)",
+                t.elapsed().as_secs_f64()
+            );
+            let mut with_offset = config.clone();
+            with_offset.known_imu_time_offset_ns = Some(offset_ns);
+            let refined = calibrate_sensors(input, &calibration_poses, &with_offset);
+            if refined.imu.is_some() && refined.robot.is_some() == sensors.robot.is_some() {
+                sensors = refined;
+                sensors.calibration.imu_time_offset_correlation = correlation;
+            }
+        }
+    }
     warnings.append(&mut sensors.warnings);
     let setup = GraphSetup {
         frame_timestamps_ns: times.to_vec(),
@@ -143,6 +173,113 @@ pub fn fuse(
     warnings.append(&mut result.warnings);
     result.warnings = warnings;
     Ok(result)
+}
+
+/// Minimises the solved full graph's cost over the IMU time offset (IMU clock
+/// minus frame clock, ns) within `start ± imu_offset_profile_range_s`: a grid
+/// of 9 offsets, then steps at halving spacing and a parabolic vertex. The
+/// graph is registration + IMU only; the camera-IMU rotation and gravity
+/// follow each candidate offset. Returns the best offset with its calibration (None
+/// if no candidate solved) and the number of graph solves.
+fn profile_imu_time_offset(
+    input: &FusionInput<'_>,
+    poses: &[Se3],
+    edges: &[RegistrationEdge],
+    config: &FusionConfig,
+    start_ns: i64,
+) -> (Option<(i64, Sensors)>, usize) {
+    let cost_at = |offset_ns: i64| -> Option<(f64, Sensors)> {
+        // Registration and IMU only: the arm's clock offset is calibrated
+        // against the gyro, so with the arm in the graph a common shift of
+        // both clocks blurs the minimum (measured: 8-22 ms off on robot scans
+        // that the registration + IMU graph gets within a few ms).
+        let mut trial_config = config.clone();
+        trial_config.known_imu_time_offset_ns = Some(offset_ns);
+        trial_config.use_robot = false;
+        let sensors = calibrate_sensors(input, poses, &trial_config);
+        sensors.imu.as_ref()?;
+        let setup = GraphSetup {
+            frame_timestamps_ns: input.frame_timestamps_ns.to_vec(),
+            initial_world_from_camera: sensors.initial.clone(),
+            imu: sensors.imu.clone(),
+            robot: sensors.robot.clone(),
+            calibration: sensors.calibration.clone(),
+        };
+        let r = solve_graph(&setup, edges, &trial_config).ok()?;
+        r.report
+            .final_cost
+            .is_finite()
+            .then_some((r.report.final_cost, sensors))
+    };
+    let mut evaluations = 0usize;
+    let range_ns = (config.imu_offset_profile_range_s * 1e9).round() as i64;
+    let mut step_ns = (range_ns / 4).max(1_000_000);
+    let mut best: Option<(i64, f64, Sensors)> = None;
+    let mut costs: Vec<(i64, f64)> = Vec::new();
+    let grid: Vec<(i64, Option<(f64, Sensors)>)> = (-4..=4i64)
+        .into_par_iter()
+        .map(|k| (start_ns + k * step_ns, cost_at(start_ns + k * step_ns)))
+        .collect();
+    evaluations += grid.len();
+    for (d, r) in grid {
+        if let Some((c, s)) = r {
+            costs.push((d, c));
+            if best.as_ref().is_none_or(|b| c < b.1) {
+                best = Some((d, c, s));
+            }
+        }
+    }
+    while step_ns > 1_000_000 {
+        step_ns /= 2;
+        let Some(centre) = best.as_ref().map(|b| b.0) else {
+            break;
+        };
+        let trials: Vec<i64> = [centre - step_ns, centre + step_ns]
+            .into_iter()
+            .filter(|d| !costs.iter().any(|(x, _)| x == d))
+            .collect();
+        evaluations += trials.len();
+        let results: Vec<(i64, Option<(f64, Sensors)>)> =
+            trials.into_par_iter().map(|d| (d, cost_at(d))).collect();
+        for (d, r) in results {
+            if let Some((c, s)) = r {
+                costs.push((d, c));
+                if best.as_ref().is_none_or(|b| c < b.1) {
+                    best = Some((d, c, s));
+                }
+            }
+        }
+    }
+    // The vertex of the parabola through the best offset and its nearest
+    // evaluated neighbours on either side.
+    if let Some((centre, c0, _)) = best.as_ref().map(|b| (b.0, b.1, ())) {
+        let left = costs
+            .iter()
+            .filter(|(x, _)| *x < centre)
+            .max_by_key(|(x, _)| *x);
+        let right = costs
+            .iter()
+            .filter(|(x, _)| *x > centre)
+            .min_by_key(|(x, _)| *x);
+        if let (Some(&(xl, cl)), Some(&(xr, cr))) = (left, right) {
+            // Vertex of the parabola through the three points.
+            let (a, b) = ((centre - xl) as f64, (centre - xr) as f64);
+            let denom = a * (c0 - cr) - b * (c0 - cl);
+            let numer = a * a * (c0 - cr) - b * b * (c0 - cl);
+            if denom.abs() > 0.0 && (c0 <= cl && c0 <= cr) {
+                let shift = (-0.5 * numer / denom).clamp(-a, -b);
+                let vertex = centre + shift.round() as i64;
+                evaluations += usize::from(vertex != centre);
+                if vertex != centre
+                    && let Some((c, s)) = cost_at(vertex)
+                    && c < c0
+                {
+                    best = Some((vertex, c, s));
+                }
+            }
+        }
+    }
+    (best.map(|(d, _, s)| (d, s)), evaluations)
 }
 
 /// What the closed-form calibration found.

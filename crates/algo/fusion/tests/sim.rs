@@ -210,3 +210,39 @@ fn ablation_table() {
         }
     }
 }
+
+/// The IMU time offset comes out within 3 ms of the truth (25 ms) on a short
+/// hand scan, where the angular-speed correlation alone is often 10 ms off:
+/// the graph-cost profile over the offset is what gets it there.
+#[test]
+fn hand_scan_recovers_imu_time_offset() {
+    let (rec, truth) = simulate_in_memory(&sim_config(Capture::Hand, false, 2, 40)).unwrap();
+    let prepared = clouds(&rec, &RegistrationConfig::default());
+    let imu_true = truth.truth["imu_time_offset_ns"].as_i64().unwrap();
+    let correlation_only = run_on(
+        &rec,
+        truth.clone(),
+        &prepared,
+        &FusionConfig {
+            use_robot: false,
+            imu_offset_profile_range_s: 0.0,
+            ..FusionConfig::default()
+        },
+    );
+    let profiled = run_on(&rec, truth, &prepared, &sources(true, false));
+    let err_ms =
+        |r: &Run| (r.result.calibration.imu_time_offset_ns.unwrap() - imu_true) as f64 * 1e-6;
+    eprintln!(
+        "IMU offset error: correlation {:.2} ms (ATE {:.3} mm), graph profile {:.2} ms (ATE {:.3} mm)",
+        err_ms(&correlation_only),
+        correlation_only.ate_m * 1e3,
+        err_ms(&profiled),
+        profiled.ate_m * 1e3
+    );
+    assert!(
+        err_ms(&profiled).abs() < 3.0,
+        "offset error {} ms",
+        err_ms(&profiled)
+    );
+    assert!(profiled.ate_m < 0.6e-3, "ATE {} m", profiled.ate_m);
+}
