@@ -6,7 +6,9 @@ parameters, side by side with our timings from ours.json.
 
 Per pair: FPFH of both clouds, RANSAC on feature matching (mutual filter,
 edge-length + distance checkers, same iterations/confidence), point-to-plane
-ICP from the RANSAC result. Prints one markdown table.
+ICP from the RANSAC result. Prints one markdown table. Open3D builds its
+point kd-tree inside `registration_icp`; ours is built once per pair and
+timed in the FPFH stage (the pipeline reuses it), so compare "all three" too.
 """
 import json
 import pathlib
@@ -49,27 +51,35 @@ def main():
         src = cache.setdefault(s, load(d, s))
         tgt = cache.setdefault(t, load(d, t))
         truth = np.array(pair["truth"])
-        t0 = time.perf_counter()
-        param = o3d.geometry.KDTreeSearchParamHybrid(radius=p["fpfh_radius_m"], max_nn=p["fpfh_max_nn"])
-        fs = reg.compute_fpfh_feature(src, param)
-        ft = reg.compute_fpfh_feature(tgt, param)
-        t1 = time.perf_counter()
-        dist = p["ransac_max_correspondence_distance_m"]
-        checkers = [reg.CorrespondenceCheckerBasedOnEdgeLength(p["edge_length_ratio"]),
-                    reg.CorrespondenceCheckerBasedOnDistance(p["distance_check_m"])]
-        g = reg.registration_ransac_based_on_feature_matching(
-            src, tgt, fs, ft, p["mutual_filter"], dist,
-            reg.TransformationEstimationPointToPoint(False), p["ransac_n"], checkers,
-            reg.RANSACConvergenceCriteria(p["ransac_max_iterations"], p["ransac_confidence"]))
-        t2 = time.perf_counter()
-        icp = reg.registration_icp(
-            src, tgt, p["icp_max_correspondence_distance_m"], g.transformation,
-            reg.TransformationEstimationPointToPlane(),
-            reg.ICPConvergenceCriteria(max_iteration=p["icp_max_iterations"]))
-        t3 = time.perf_counter()
+        # Same timing as ours: with params["repeat"] = N, each stage's time is
+        # the fastest of N runs; accuracy is that of the first run.
+        times = [float("inf")] * 3
+        first = None
+        for _ in range(p.get("repeat", 1)):
+            t0 = time.perf_counter()
+            param = o3d.geometry.KDTreeSearchParamHybrid(radius=p["fpfh_radius_m"], max_nn=p["fpfh_max_nn"])
+            fs = reg.compute_fpfh_feature(src, param)
+            ft = reg.compute_fpfh_feature(tgt, param)
+            t1 = time.perf_counter()
+            dist = p["ransac_max_correspondence_distance_m"]
+            checkers = [reg.CorrespondenceCheckerBasedOnEdgeLength(p["edge_length_ratio"]),
+                        reg.CorrespondenceCheckerBasedOnDistance(p["distance_check_m"])]
+            g = reg.registration_ransac_based_on_feature_matching(
+                src, tgt, fs, ft, p["mutual_filter"], dist,
+                reg.TransformationEstimationPointToPoint(False), p["ransac_n"], checkers,
+                reg.RANSACConvergenceCriteria(p["ransac_max_iterations"], p["ransac_confidence"]))
+            t2 = time.perf_counter()
+            icp = reg.registration_icp(
+                src, tgt, p["icp_max_correspondence_distance_m"], g.transformation,
+                reg.TransformationEstimationPointToPlane(),
+                reg.ICPConvergenceCriteria(max_iteration=p["icp_max_iterations"]))
+            t3 = time.perf_counter()
+            times = [min(a, b) for a, b in zip(times, [t1 - t0, t2 - t1, t3 - t2])]
+            first = first or (g, icp)
+        g, icp = first
         gd, gm = err(g.transformation, truth)
         rd, rm = err(icp.transformation, truth)
-        o3d_rows.append({"fpfh_s": t1 - t0, "ransac_s": t2 - t1, "icp_s": t3 - t2,
+        o3d_rows.append({"fpfh_s": times[0], "ransac_s": times[1], "icp_s": times[2],
                          "global_rot_deg": gd, "global_trans_mm": gm, "rot_deg": rd, "trans_mm": rm})
     ours_rows = [q["ours"] for q in ours["pairs"]]
     n = len(ours_rows)
@@ -78,7 +88,7 @@ def main():
         return sum(1 for r in rows if r["rot_deg"] < 1.0 and r["trans_mm"] < 2.0) / max(n, 1)
 
     print(f"{n} pairs, {len(cache)} clouds, ~{np.mean([len(c.points) for c in cache.values()]):.0f} points each, "
-          f"our threads: {p['threads']}, open3d {o3d.__version__}")
+          f"our threads: {p['threads']}, open3d {o3d.__version__}, fastest of {p.get('repeat', 1)} run(s) per stage")
     print("| stage | ours ms/pair | Open3D ms/pair | speed-up |")
     print("| --- | --- | --- | --- |")
     for key, name in [("fpfh_s", "FPFH (2 clouds)"), ("ransac_s", "matching + RANSAC"), ("icp_s", "ICP point-to-plane")]:
@@ -88,6 +98,9 @@ def main():
     a = np.mean([r["fpfh_s"] + r["ransac_s"] for r in ours_rows]) * 1e3
     b = np.mean([r["fpfh_s"] + r["ransac_s"] for r in o3d_rows]) * 1e3
     print(f"| FPFH + RANSAC | {a:.1f} | {b:.1f} | {b / a:.2f}x |")
+    a = np.mean([r["fpfh_s"] + r["ransac_s"] + r["icp_s"] for r in ours_rows]) * 1e3
+    b = np.mean([r["fpfh_s"] + r["ransac_s"] + r["icp_s"] for r in o3d_rows]) * 1e3
+    print(f"| all three | {a:.1f} | {b:.1f} | {b / a:.2f}x |")
     print()
     print("| | success (<1 deg, <2 mm) | global median deg / mm | final median deg / mm | final p99 deg / mm |")
     print("| --- | --- | --- | --- | --- |")

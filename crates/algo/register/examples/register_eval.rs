@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo run --release -p f2e_register --example register_eval -- eval [--seeds 0,1,2] [--frames 40] [--method point-to-plane|gicp|colored]
-//! cargo run --release -p f2e_register --example register_eval -- export DIR [--seed 0] [--frames 40] [--gap 3]
+//! cargo run --release -p f2e_register --example register_eval -- export DIR [--seed 0] [--frames 40] [--gap 3] [--repeat 1]
 //! ```
 //! `eval` registers every pair 1, 3 and 6 frames apart with `register_pair`
 //! (global, then local) on robot and hand captures of each seed and prints
@@ -195,6 +195,7 @@ fn export(args: &[String]) {
     let frames: u32 = arg(args, "--frames", 40);
     let gap: usize = arg(args, "--gap", 3);
     let capture = arg(args, "--capture", "robot".to_string());
+    let repeat: usize = arg(args, "--repeat", 1usize).max(1);
     let mut sim = if capture == "hand" {
         SimConfig::hand_default(seed)
     } else {
@@ -222,21 +223,35 @@ fn export(args: &[String]) {
         let t = s + gap;
         let truth = poses[t].inverse() * poses[s];
         let (src, tgt) = (&clouds[s], &clouds[t]);
-        // Timed exactly like the Open3D side: FPFH of both clouds, RANSAC, ICP.
-        let t0 = Instant::now();
-        let tree_t = f2e_geom::KdTree::new(&tgt.points);
-        let fs = compute_fpfh(src, &fpfh_cfg).unwrap();
-        let ft = fpfh::compute_fpfh_with_index(tgt, &tree_t, &fpfh_cfg).unwrap();
-        let t1 = Instant::now();
+        // Timed exactly like the Open3D side: FPFH of both clouds, RANSAC,
+        // ICP; with `--repeat N` each stage's time is the fastest of N runs
+        // (the results are identical: every stage is deterministic), which
+        // keeps other processes on a shared machine out of the numbers.
         let ransac_cfg = RansacConfig {
             seed: s as u64,
             ..ransac_cfg.clone()
         };
-        let g = ransac_fpfh_with_index(src, &fs, tgt, &ft, &tree_t, &ransac_cfg).unwrap();
-        let t2 = Instant::now();
-        let icp = icp_point_to_plane_with_index(src, tgt, &tree_t, &g.target_from_source, &icp_cfg)
-            .unwrap();
-        let t3 = Instant::now();
+        let mut times = [f64::INFINITY; 3];
+        let mut run = None;
+        for _ in 0..repeat {
+            let t0 = Instant::now();
+            let tree_t = f2e_geom::KdTree::new(&tgt.points);
+            let fs = compute_fpfh(src, &fpfh_cfg).unwrap();
+            let ft = fpfh::compute_fpfh_with_index(tgt, &tree_t, &fpfh_cfg).unwrap();
+            let t1 = Instant::now();
+            let g = ransac_fpfh_with_index(src, &fs, tgt, &ft, &tree_t, &ransac_cfg).unwrap();
+            let t2 = Instant::now();
+            let icp =
+                icp_point_to_plane_with_index(src, tgt, &tree_t, &g.target_from_source, &icp_cfg)
+                    .unwrap();
+            let t3 = Instant::now();
+            for (best, t) in times.iter_mut().zip([t1 - t0, t2 - t1, t3 - t2]) {
+                *best = best.min(t.as_secs_f64());
+            }
+            run = Some((g, icp));
+        }
+        let (g, icp) = run.unwrap();
+        let [fpfh_s, ransac_s, icp_s] = times;
         let (gd, gm) = error(&g.target_from_source, &truth);
         let (d, m) = error(&icp.target_from_source, &truth);
         let mt = truth.matrix();
@@ -244,16 +259,16 @@ fn export(args: &[String]) {
             "pair {s}->{t}: {} / {} points, fpfh {:.3} s ransac {:.3} s ({} it) icp {:.3} s, err {d:.4} deg {m:.4} mm",
             src.len(),
             tgt.len(),
-            (t1 - t0).as_secs_f64(),
-            (t2 - t1).as_secs_f64(),
+            fpfh_s,
+            ransac_s,
             g.iterations,
-            (t3 - t2).as_secs_f64()
+            icp_s
         );
         pairs.push(serde_json::json!({
             "source": s, "target": t,
             "truth": (0..4).map(|r| (0..4).map(|c| mt[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
             "ours": {
-                "fpfh_s": (t1 - t0).as_secs_f64(), "ransac_s": (t2 - t1).as_secs_f64(), "icp_s": (t3 - t2).as_secs_f64(),
+                "fpfh_s": fpfh_s, "ransac_s": ransac_s, "icp_s": icp_s,
                 "ransac_iterations": g.iterations, "icp_iterations": icp.iterations,
                 "global_rot_deg": gd, "global_trans_mm": gm, "rot_deg": d, "trans_mm": m,
                 "fitness": icp.fitness, "rmse_m": icp.rmse_m,
@@ -268,7 +283,7 @@ fn export(args: &[String]) {
             "ransac_confidence": ransac_cfg.confidence, "mutual_filter": ransac_cfg.mutual_filter,
             "edge_length_ratio": ransac_cfg.checkers.edge_length_ratio, "distance_check_m": ransac_cfg.checkers.distance_m,
             "icp_max_correspondence_distance_m": icp_cfg.max_correspondence_distance_m, "icp_max_iterations": icp_cfg.max_iterations,
-            "threads": rayon::current_num_threads(),
+            "threads": rayon::current_num_threads(), "repeat": repeat,
         },
         "pairs": pairs,
     });
@@ -358,7 +373,7 @@ fn main() {
         Some("export") => export(&args),
         Some("diag") => diag(&args),
         _ => eprintln!(
-            "usage: register_eval eval [--seeds 0,1,2] [--frames 40] | export DIR [--seed 0] [--gap 3] [--capture robot|hand]"
+            "usage: register_eval eval [--seeds 0,1,2] [--frames 40] | export DIR [--seed 0] [--gap 3] [--capture robot|hand] [--repeat 1]"
         ),
     }
 }

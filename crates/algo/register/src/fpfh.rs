@@ -90,8 +90,13 @@ pub fn compute_fpfh_with_index(
     let neighborhoods: Vec<Vec<Neighbor>> = points
         .par_iter()
         .map(|p| {
-            let mut out = Vec::new();
-            index.knn_within(p, config.max_neighbors, config.radius_m, &mut out);
+            // Open3D's hybrid search: the nearest `max_neighbors` within the
+            // radius. `radius` returns them sorted by (distance, index), so
+            // truncating keeps the nearest, ties to the lower index; a radius
+            // search prunes far better than a k = 100 heap.
+            let mut out = Vec::with_capacity(config.max_neighbors);
+            index.radius(p, config.radius_m, &mut out);
+            out.truncate(config.max_neighbors);
             out
         })
         .collect();
@@ -99,7 +104,7 @@ pub fn compute_fpfh_with_index(
         .into_par_iter()
         .map(|i| spfh_of(i, &neighborhoods[i], points, normals))
         .collect();
-    let fpfh = (0..points.len())
+    let fpfh: Vec<_> = (0..points.len())
         .into_par_iter()
         .map(|i| fpfh_of(i, &neighborhoods[i], &spfh))
         .collect();
@@ -130,7 +135,10 @@ fn pair_features(p1: &Vec3, n1: &Vec3, p2: &Vec3, n2: &Vec3) -> [f64; 4] {
     let angle1 = n1c.dot(&dp2p1) / d;
     let angle2 = n2c.dot(&dp2p1) / d;
     let phi;
-    if angle1.abs().acos() > angle2.abs().acos() {
+    // Open3D's `acos(|angle1|) > acos(|angle2|)` without the two acos: acos
+    // is decreasing, and is NaN (comparison false) above 1.
+    let (a1, a2) = (angle1.abs(), angle2.abs());
+    if a1 < a2 && a2 <= 1.0 {
         n1c = *n2;
         n2c = *n1;
         dp2p1 = -dp2p1;
@@ -188,10 +196,17 @@ fn fpfh_of(i: usize, nbrs: &[Neighbor], spfh: &[[f64; FPFH_DIM]]) -> [f32; FPFH_
         if nb.distance_sq == 0.0 {
             continue;
         }
-        for (j, (fj, s)) in f.iter_mut().zip(&spfh[nb.index]).enumerate() {
-            let val = s / nb.distance_sq;
-            sum[j / 11] += val;
-            *fj += val;
+        let w = 1.0 / nb.distance_sq;
+        for (b, (fb, sb)) in f
+            .chunks_exact_mut(11)
+            .zip(spfh[nb.index].chunks_exact(11))
+            .enumerate()
+        {
+            for (fj, s) in fb.iter_mut().zip(sb) {
+                let val = s * w;
+                sum[b] += val;
+                *fj += val;
+            }
         }
     }
     for s in &mut sum {

@@ -12,7 +12,7 @@
 //! `1 / σ²` (σ the point-to-plane noise in metres) to get an inverse
 //! covariance.
 
-use f2e_geom::{Mat6, NearestNeighbors, Neighbor, PointCloud, Se3, Vec3, Vec6};
+use f2e_geom::{Mat6, NearestNeighbors, PointCloud, Se3, Vec3, Vec6};
 use rayon::prelude::*;
 
 /// Points per parallel chunk (fixed, so sums are reproducible).
@@ -41,37 +41,50 @@ pub fn information_from_pairs(pairs: &[(Vec3, Vec3)]) -> Mat6 {
 }
 
 /// The aligned source points with a target point within
-/// `max_correspondence_distance_m`, paired with that target point's normal.
-/// `target` must carry normals and `target_index` must index its points.
+/// `max_correspondence_distance_m`, paired with that target point's normal,
+/// and the sum of their squared distances, m². `target` must carry normals
+/// and `target_index` must index its points.
 pub(crate) fn inlier_pairs(
     source: &PointCloud,
     target: &PointCloud,
     target_index: &impl NearestNeighbors,
     target_from_source: &Se3,
     max_correspondence_distance_m: f64,
-) -> Vec<(Vec3, Vec3)> {
+) -> (Vec<(Vec3, Vec3)>, f64) {
     let Some(normals) = target.normals.as_deref() else {
-        return Vec::new();
+        return (Vec::new(), 0.0);
     };
-    source
+    let max_sq = max_correspondence_distance_m.powi(2);
+    let (rotation, t) = (
+        target_from_source.rotation.matrix(),
+        target_from_source.translation,
+    );
+    let chunks: Vec<(Vec<(Vec3, Vec3)>, f64)> = source
         .points
         .par_chunks(CHUNK)
         .map(|chunk| {
-            let mut buf: Vec<Neighbor> = Vec::with_capacity(1);
-            let mut out = Vec::new();
+            let mut out = Vec::with_capacity(chunk.len());
+            let mut sum_sq = 0.0;
             for p in chunk {
-                let pa = target_from_source.transform_point(p);
-                target_index.knn(&pa, 1, &mut buf);
-                if let Some(nb) = buf.first()
-                    && nb.distance_sq <= max_correspondence_distance_m.powi(2)
+                let pa = rotation * p + t;
+                if let Some(nb) = target_index.nearest(&pa)
+                    && nb.distance_sq <= max_sq
+                    && let Some(n) = normals.get(nb.index)
                 {
-                    out.push((pa, normals[nb.index]));
+                    out.push((pa, *n));
+                    sum_sq += nb.distance_sq;
                 }
             }
-            out
+            (out, sum_sq)
         })
-        .collect::<Vec<_>>()
-        .concat()
+        .collect();
+    let mut pairs = Vec::with_capacity(chunks.iter().map(|c| c.0.len()).sum());
+    let mut sum_sq = 0.0;
+    for (c, s) in chunks {
+        pairs.extend(c);
+        sum_sq += s;
+    }
+    (pairs, sum_sq)
 }
 
 /// The information matrix of `source` aligned onto `target` by
@@ -83,7 +96,7 @@ pub fn information_matrix(
     target_from_source: &Se3,
     max_correspondence_distance_m: f64,
 ) -> (Mat6, usize) {
-    let pairs = inlier_pairs(
+    let (pairs, _) = inlier_pairs(
         source,
         target,
         target_index,

@@ -3,16 +3,26 @@
 //! nearest), as Open3D's `RegistrationRANSACBasedOnFeatureMatching` does.
 //!
 //! Exact brute force, written as a blocked matrix product
-//! `‖s − t‖² = ‖s‖² + ‖t‖² − 2 sᵀt` so the inner loop is a SIMD `sgemm`
-//! (nalgebra → matrixmultiply); blocks of source rows run in parallel with
-//! rayon and are reduced in a fixed order, so the result is deterministic.
+//! `‖s − t‖² = ‖s‖² + ‖t‖² − 2 sᵀt`: each tile of dot products is one
+//! `sgemm` (nalgebra's `gemm` hands dynamic f32 matrices to matrixmultiply,
+//! which picks AVX/FMA kernels at run time), small enough to stay in cache
+//! while the row and column minima are taken from it. Blocks of source rows
+//! run in parallel with rayon and are reduced in a fixed order, so the result
+//! is deterministic.
 
 use crate::fpfh::{FPFH_DIM, Fpfh};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DMatrixViewMut};
 use rayon::prelude::*;
 
-/// Source rows per block of the distance matrix.
+/// Source rows per parallel block of the distance matrix.
 const BLOCK_ROWS: usize = 256;
+
+/// Target columns per tile of one block (a tile of `BLOCK_ROWS x TILE_COLS`
+/// f32 dot products, 512 KiB, stays in L2).
+const TILE_COLS: usize = 512;
+
+/// Lanes of the running minimum over a tile column (lets the loop vectorise).
+const LANES: usize = 8;
 
 /// A putative match: source point index, target point index.
 pub type Correspondence = (u32, u32);
@@ -43,8 +53,13 @@ pub fn match_features(source: &Fpfh, target: &Fpfh, mutual: bool) -> Vec<Corresp
         .collect()
 }
 
-fn to_matrix(f: &Fpfh) -> (DMatrix<f32>, Vec<f32>) {
-    let m = DMatrix::from_fn(FPFH_DIM, f.len(), |r, c| f.0[c][r]);
+/// Descriptors as the columns (`by_column`) or rows of a matrix, and their squared norms.
+fn to_matrix(f: &Fpfh, by_column: bool) -> (DMatrix<f32>, Vec<f32>) {
+    let m = if by_column {
+        DMatrix::from_fn(FPFH_DIM, f.len(), |r, c| f.0[c][r])
+    } else {
+        DMatrix::from_fn(f.len(), FPFH_DIM, |r, c| f.0[r][c])
+    };
     let norms = f.0.iter().map(|h| h.iter().map(|x| x * x).sum()).collect();
     (m, norms)
 }
@@ -54,8 +69,10 @@ fn better(a: (f32, u32), b: (f32, u32)) -> bool {
 }
 
 fn nearest_both_ways(source: &Fpfh, target: &Fpfh) -> Nearest {
-    let (s, s_norm) = to_matrix(source);
-    let (t, t_norm) = to_matrix(target);
+    // Source descriptors as rows, target descriptors as columns: each tile
+    // is (block rows x tile columns) = s_block · t_tile.
+    let (s, s_norm) = to_matrix(source, false);
+    let (t, t_norm) = to_matrix(target, true);
     let nt = target.len();
     let blocks: Vec<BlockBest> = (0..source.len())
         .step_by(BLOCK_ROWS)
@@ -63,23 +80,29 @@ fn nearest_both_ways(source: &Fpfh, target: &Fpfh) -> Nearest {
         .into_par_iter()
         .map(|start| {
             let rows = BLOCK_ROWS.min(source.len() - start);
-            let sb = s.columns(start, rows);
-            // (rows x nt) = sbᵀ t
-            let dots = sb.tr_mul(&t);
-            let mut row_best = vec![(f32::INFINITY, u32::MAX); rows];
-            let mut col_best = vec![(f32::INFINITY, u32::MAX); nt];
-            for j in 0..nt {
-                let col = dots.column(j);
-                for r in 0..rows {
-                    let d = (s_norm[start + r] + t_norm[j] - 2.0 * col[r]).max(0.0);
-                    if better((d, j as u32), row_best[r]) {
-                        row_best[r] = (d, j as u32);
-                    }
-                    if better((d, (start + r) as u32), col_best[j]) {
-                        col_best[j] = (d, (start + r) as u32);
-                    }
+            let sb = s.rows(start, rows);
+            let sn = &s_norm[start..start + rows];
+            let mut tile = vec![0.0f32; rows * TILE_COLS.min(nt)];
+            let mut row_d = vec![f32::INFINITY; rows];
+            let mut row_j = vec![u32::MAX; rows];
+            let mut col_best = Vec::with_capacity(nt);
+            for j0 in (0..nt).step_by(TILE_COLS) {
+                let cols = TILE_COLS.min(nt - j0);
+                let dots = &mut tile[..rows * cols];
+                DMatrixViewMut::from_slice(dots, rows, cols).gemm(
+                    1.0,
+                    &sb,
+                    &t.columns(j0, cols),
+                    0.0,
+                );
+                for (c, col) in dots.chunks_exact_mut(rows).enumerate() {
+                    let j = (j0 + c) as u32;
+                    distances_into_rows(col, sn, t_norm[j0 + c], j, &mut row_d, &mut row_j);
+                    let (d, r) = argmin(col);
+                    col_best.push((d, (start + r) as u32));
                 }
             }
+            let row_best = row_d.into_iter().zip(row_j).collect();
             (row_best, col_best)
         })
         .collect();
@@ -97,6 +120,43 @@ fn nearest_both_ways(source: &Fpfh, target: &Fpfh) -> Nearest {
         source_to_target,
         target_to_source,
     }
+}
+
+/// Turns one tile column of dot products `sᵣ · t_j` into squared distances
+/// (in place) and keeps each row's best target; columns come in increasing
+/// `j`, so a strict `<` leaves ties with the lower index.
+fn distances_into_rows(
+    col: &mut [f32],
+    s_norm: &[f32],
+    t_norm: f32,
+    j: u32,
+    row_d: &mut [f32],
+    row_j: &mut [u32],
+) {
+    for (((x, sn), bd), bj) in col.iter_mut().zip(s_norm).zip(row_d).zip(row_j) {
+        let d = (sn + t_norm - 2.0 * *x).max(0.0);
+        *x = d;
+        let closer = d < *bd;
+        *bd = if closer { d } else { *bd };
+        *bj = if closer { j } else { *bj };
+    }
+}
+
+/// The smallest value of `v` and its first position (`v` not empty, no NaN).
+fn argmin(v: &[f32]) -> (f32, usize) {
+    let mut lanes = [f32::INFINITY; LANES];
+    let mut chunks = v.chunks_exact(LANES);
+    for c in &mut chunks {
+        for (m, x) in lanes.iter_mut().zip(c) {
+            *m = if *x < *m { *x } else { *m };
+        }
+    }
+    let mut min = lanes.iter().copied().fold(f32::INFINITY, f32::min);
+    for x in chunks.remainder() {
+        min = if *x < min { *x } else { min };
+    }
+    let at = v.iter().position(|x| *x == min).unwrap_or(0);
+    (min, at)
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@
 
 use crate::error::RegisterError;
 use crate::fpfh::Fpfh;
-use crate::information::{CHUNK, constraint_ratio, information_from_pairs, inlier_pairs};
+use crate::information::{constraint_ratio, information_from_pairs, inlier_pairs};
 use crate::kabsch::kabsch;
 use crate::matching::{Correspondence, match_features};
 use f2e_geom::{KdTree, Mat6, NearestNeighbors, PointCloud, Se3, Vec3};
@@ -434,26 +434,7 @@ fn evaluate(
     config: &RansacConfig,
 ) -> GlobalResult {
     let d = config.max_correspondence_distance_m;
-    let pairs = inlier_pairs(source, target, target_index, &target_from_source, d);
-    let sum_sq: f64 = source
-        .points
-        .par_chunks(CHUNK)
-        .map(|chunk| {
-            let mut buf = Vec::with_capacity(1);
-            let mut s = 0.0;
-            for p in chunk {
-                target_index.knn(&target_from_source.transform_point(p), 1, &mut buf);
-                if let Some(nb) = buf.first()
-                    && nb.distance_sq <= d * d
-                {
-                    s += nb.distance_sq;
-                }
-            }
-            s
-        })
-        .collect::<Vec<_>>()
-        .iter()
-        .sum();
+    let (pairs, sum_sq) = inlier_pairs(source, target, target_index, &target_from_source, d);
     let n = pairs.len();
     let degenerate = constraint_ratio(&pairs) < config.min_constraint_ratio;
     GlobalResult {

@@ -3,8 +3,8 @@
 
 use super::config::{IcpConfig, IcpResult};
 use crate::error::RegisterError;
-use crate::information::{CHUNK, constraint_ratio, information_from_pairs};
-use f2e_geom::{Mat3, Mat6, NearestNeighbors, Neighbor, PointCloud, Se3, Vec3, Vec6};
+use crate::information::{CHUNK, constraint_ratio, information_from_pairs, inlier_pairs};
+use f2e_geom::{Mat3, Mat6, NearestNeighbors, PointCloud, Se3, Vec3, Vec6};
 use rayon::prelude::*;
 
 /// Normal equations `H δ = −g` accumulated over correspondences.
@@ -146,12 +146,10 @@ fn build_system(
         .par_chunks(CHUNK)
         .enumerate()
         .map(|(c, chunk)| {
-            let mut buf: Vec<Neighbor> = Vec::with_capacity(1);
             let mut system = System::zero();
             for (k, p) in chunk.iter().enumerate() {
                 let pa = rotation * p + t;
-                target_index.knn(&pa, 1, &mut buf);
-                if let Some(nb) = buf.first()
+                if let Some(nb) = target_index.nearest(&pa)
                     && nb.distance_sq <= max_sq
                 {
                     system.inliers += 1;
@@ -194,34 +192,13 @@ fn evaluate(
     iterations: usize,
     config: &IcpConfig,
 ) -> IcpResult {
-    let d = config.max_correspondence_distance_m;
-    let normals = target.normals.as_deref().unwrap_or(&[]);
-    let (pairs, sum_sq): (Vec<(Vec3, Vec3)>, f64) = source
-        .points
-        .par_chunks(CHUNK)
-        .map(|chunk| {
-            let mut buf = Vec::with_capacity(1);
-            let mut out = Vec::new();
-            let mut s = 0.0;
-            for p in chunk {
-                let pa = target_from_source.transform_point(p);
-                target_index.knn(&pa, 1, &mut buf);
-                if let Some(nb) = buf.first()
-                    && nb.distance_sq <= d * d
-                    && let Some(n) = normals.get(nb.index)
-                {
-                    out.push((pa, *n));
-                    s += nb.distance_sq;
-                }
-            }
-            (out, s)
-        })
-        .collect::<Vec<_>>()
-        .into_iter()
-        .fold((Vec::new(), 0.0), |(mut a, s), (b, t)| {
-            a.extend(b);
-            (a, s + t)
-        });
+    let (pairs, sum_sq) = inlier_pairs(
+        source,
+        target,
+        target_index,
+        &target_from_source,
+        config.max_correspondence_distance_m,
+    );
     let n = pairs.len();
     let ratio = constraint_ratio(&pairs);
     let degenerate = ratio < config.min_constraint_ratio;

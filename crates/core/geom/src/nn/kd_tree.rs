@@ -1,13 +1,18 @@
-//! A 3-D k-d tree, backed by kiddo's immutable tree.
+//! A 3-D k-d tree, backed by kiddo's immutable tree for k-NN and radius
+//! queries and by an implicit tree of our own for the nearest-one query.
+
+mod nearest_one;
 
 use super::{NearestNeighbors, Neighbor, sort_neighbors};
 use crate::types::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use nearest_one::NearestOneTree;
 use std::num::NonZero;
 
 /// Exact k-NN and radius search over a fixed point set (kiddo 6).
 pub struct KdTree {
     tree: Option<ImmutableKdTree<f64, 3>>,
+    nearest_one: NearestOneTree,
     len: usize,
 }
 
@@ -38,6 +43,7 @@ impl KdTree {
         };
         Self {
             tree,
+            nearest_one: NearestOneTree::new(points),
             len: points.len(),
         }
     }
@@ -65,12 +71,20 @@ impl NearestNeighbors for KdTree {
         sort_neighbors(out);
     }
 
-    /// kiddo's exact nearest-one query: no allocation, no sort (ICP and the
-    /// information matrix call this once per point per iteration).
+    /// The nearest-one query ICP and the registration evaluation call once
+    /// per point per iteration: our implicit tree (no allocation, no sort,
+    /// ties to the lower index). Non-finite queries, and sets with no finite
+    /// point, go to kiddo as before.
     fn nearest(&self, query: &Vec3) -> Option<Neighbor> {
+        let q = [query.x, query.y, query.z];
+        if q.iter().all(|x| x.is_finite())
+            && let Some(n) = self.nearest_one.nearest(&q)
+        {
+            return Some(n);
+        }
         let tree = self.tree.as_ref()?;
         let r = tree
-            .query(&[query.x, query.y, query.z])
+            .query(&q)
             .nearest_one::<SquaredEuclidean<f64>>()
             .execute();
         Some(Neighbor {
@@ -83,14 +97,17 @@ impl NearestNeighbors for KdTree {
         out.clear();
         let Some(tree) = &self.tree else { return };
         let q = [query.x, query.y, query.z];
-        let found = tree
-            .query(&q)
+        // Unsorted traversal straight into `out` (no intermediate Vec), then
+        // our one (distance, index) sort.
+        tree.query(&q)
             .within::<SquaredEuclidean<f64>>(radius_m * radius_m)
-            .execute();
-        out.extend(found.into_iter().map(|r| Neighbor {
-            index: r.item as usize,
-            distance_sq: r.distance,
-        }));
+            .unsorted()
+            .visit(|r| {
+                out.push(Neighbor {
+                    index: r.item as usize,
+                    distance_sq: r.distance,
+                })
+            });
         sort_neighbors(out);
     }
 }
