@@ -72,7 +72,9 @@ def main():
             icp = reg.registration_icp(
                 src, tgt, p["icp_max_correspondence_distance_m"], g.transformation,
                 reg.TransformationEstimationPointToPlane(),
-                reg.ICPConvergenceCriteria(max_iteration=p["icp_max_iterations"]))
+                reg.ICPConvergenceCriteria(relative_fitness=p.get("icp_relative_fitness", 1e-6),
+                                           relative_rmse=p.get("icp_relative_rmse", 1e-6),
+                                           max_iteration=p["icp_max_iterations"]))
             t3 = time.perf_counter()
             times = [min(a, b) for a, b in zip(times, [t1 - t0, t2 - t1, t3 - t2])]
             first = first or (g, icp)

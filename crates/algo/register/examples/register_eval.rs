@@ -179,10 +179,14 @@ fn bench_params() -> (FpfhConfig, RansacConfig, IcpConfig) {
         refine_with_inliers: false,
         ..Default::default()
     };
+    // Open3D's ICPConvergenceCriteria defaults (relative fitness and RMSE
+    // 1e-6, 30 iterations) on top of our step thresholds.
     let icp = IcpConfig {
         max_correspondence_distance_m: 0.002,
         max_iterations: 30,
         kernel: RobustKernel::None,
+        relative_fitness: 1e-6,
+        relative_rmse_m: 1e-6,
         ..Default::default()
     };
     (fpfh, ransac, icp)
@@ -283,6 +287,7 @@ fn export(args: &[String]) {
             "ransac_confidence": ransac_cfg.confidence, "mutual_filter": ransac_cfg.mutual_filter,
             "edge_length_ratio": ransac_cfg.checkers.edge_length_ratio, "distance_check_m": ransac_cfg.checkers.distance_m,
             "icp_max_correspondence_distance_m": icp_cfg.max_correspondence_distance_m, "icp_max_iterations": icp_cfg.max_iterations,
+            "icp_relative_fitness": icp_cfg.relative_fitness, "icp_relative_rmse": icp_cfg.relative_rmse_m,
             "threads": rayon::current_num_threads(), "repeat": repeat,
         },
         "pairs": pairs,

@@ -22,6 +22,14 @@ pub struct IcpConfig {
     pub translation_eps_m: f64,
     /// ...and the rotation step below this, radians. Default 10 µrad.
     pub rotation_eps_rad: f64,
+    /// Also converged when, between two consecutive correspondence searches,
+    /// the fitness changed by less than this... (Open3D's
+    /// `ICPConvergenceCriteria::relative_fitness`, 1e-6 there). Default 0:
+    /// off, only the step thresholds count.
+    pub relative_fitness: f64,
+    /// ...and the inlier RMSE by less than this, metres (Open3D's
+    /// `relative_rmse`, 1e-6 there). Default 0: off.
+    pub relative_rmse_m: f64,
     /// Robust kernel on the geometric residual (metres). Default Huber, k = 1 mm.
     pub kernel: RobustKernel,
     /// Fewer inlier correspondences than this: not converged. Default 30.
@@ -49,6 +57,8 @@ impl Default for IcpConfig {
             max_iterations: 30,
             translation_eps_m: 1e-5,
             rotation_eps_rad: 1e-5,
+            relative_fitness: 0.0,
+            relative_rmse_m: 0.0,
             kernel: RobustKernel::Huber { k: 0.001 },
             min_inliers: 30,
             min_constraint_ratio: 1e-3,
@@ -77,7 +87,11 @@ impl IcpConfig {
                 self.max_correspondence_distance_m
             ));
         }
-        if !(self.translation_eps_m >= 0.0 && self.rotation_eps_rad >= 0.0) {
+        if !(self.translation_eps_m >= 0.0
+            && self.rotation_eps_rad >= 0.0
+            && self.relative_fitness >= 0.0
+            && self.relative_rmse_m >= 0.0)
+        {
             return bad("ICP convergence thresholds must be >= 0".into());
         }
         if !(self.colored_lambda_geometric >= 0.0 && self.colored_lambda_geometric <= 1.0) {
@@ -98,7 +112,8 @@ impl IcpConfig {
 pub struct IcpResult {
     /// The refined transform.
     pub target_from_source: Se3,
-    /// The step fell below the thresholds, enough inliers remained and the
+    /// The step (or, if enabled, the change of fitness and RMSE) fell below
+    /// the thresholds, enough inliers remained and the
     /// geometry constrains all six directions.
     pub converged: bool,
     /// The geometry leaves a direction unconstrained (a plane, a cylinder).

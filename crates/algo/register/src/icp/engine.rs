@@ -13,6 +13,8 @@ pub(crate) struct System {
     pub h: Mat6,
     pub g: Vec6,
     pub inliers: usize,
+    /// Sum of the inliers' squared point-to-point distances, m².
+    pub sum_sq_m2: f64,
 }
 
 impl System {
@@ -21,13 +23,23 @@ impl System {
             h: Mat6::zeros(),
             g: Vec6::zeros(),
             inliers: 0,
+            sum_sq_m2: 0.0,
         }
+    }
+
+    /// Open3D's `(fitness, inlier_rmse)` of the correspondences.
+    fn fit(&self, num_source: usize) -> (f64, f64) {
+        (
+            self.inliers as f64 / num_source.max(1) as f64,
+            (self.sum_sq_m2 / self.inliers.max(1) as f64).sqrt(),
+        )
     }
 
     fn add(mut self, o: &System) -> Self {
         self.h += o.h;
         self.g += o.g;
         self.inliers += o.inliers;
+        self.sum_sq_m2 += o.sum_sq_m2;
         self
     }
 
@@ -88,12 +100,24 @@ pub(crate) fn run(
     let mut converged = false;
     let mut iterations = 0;
     let mut previous_step: Option<Vec6> = None;
+    let mut previous_fit: Option<(f64, f64)> = None;
     for _ in 0..config.max_iterations {
         iterations += 1;
         let system = build_system(source, target_index, &target_from_source, objective, config);
         if system.inliers < config.min_inliers.max(6) {
             break;
         }
+        // Open3D's test, made after each correspondence search: fitness and
+        // RMSE no longer change (off with zero thresholds).
+        let fit = system.fit(source.len());
+        if let Some(prev) = previous_fit
+            && (fit.0 - prev.0).abs() < config.relative_fitness
+            && (fit.1 - prev.1).abs() < config.relative_rmse_m
+        {
+            converged = true;
+            break;
+        }
+        previous_fit = Some(fit);
         let Some(step) = solve(&system) else { break };
         target_from_source = Se3::exp(&step) * target_from_source;
         if is_small(&step, config) {
@@ -153,6 +177,7 @@ fn build_system(
                     && nb.distance_sq <= max_sq
                 {
                     system.inliers += 1;
+                    system.sum_sq_m2 += nb.distance_sq;
                     objective.linearize(
                         c * CHUNK + k,
                         &pa,
