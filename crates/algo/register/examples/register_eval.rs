@@ -180,7 +180,7 @@ fn bench_params() -> (FpfhConfig, RansacConfig, IcpConfig) {
         ..Default::default()
     };
     // Open3D's ICPConvergenceCriteria defaults (relative fitness and RMSE
-    // 1e-6, 30 iterations) on top of our step thresholds.
+    // 1e-6, also ours, and 30 iterations) on top of our step thresholds.
     let icp = IcpConfig {
         max_correspondence_distance_m: 0.002,
         max_iterations: 30,

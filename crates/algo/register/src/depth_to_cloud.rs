@@ -49,9 +49,10 @@ pub struct DepthToCloudConfig {
     /// keeps everything. The target is the point on the optical axis at the
     /// median valid depth of the central window (see
     /// `target_window_fraction`): the ear the camera is aimed at. Default
-    /// 50 mm, which holds a whole adult ear (50–75 mm long) when it sits up to
-    /// about 15 mm off the image centre, and drops face, hair and background,
-    /// which only cost time in registration.
+    /// 70 mm: a whole adult ear (50–75 mm long) with a ring of the head around
+    /// it, whose extra geometry halves the pose error of a 50 mm ball
+    /// (measured: mean ATE over 6 simulated scans 0.29 -> 0.16 mm, at about
+    /// twice the registration time); background beyond only costs time.
     pub target_crop_radius_m: f64,
     /// Side of the central window that locates the scan target, as a fraction
     /// of the image's width and height. Default 0.2.
@@ -69,7 +70,7 @@ impl Default for DepthToCloudConfig {
             max_depth_m: 0.5,
             flying_pixel_max_jump_ratio: 0.02,
             roi: None,
-            target_crop_radius_m: 0.05,
+            target_crop_radius_m: 0.07,
             target_window_fraction: 0.2,
             voxel_size_m: 0.001,
             normal: NormalConfig::default(),

@@ -24,11 +24,13 @@ pub struct IcpConfig {
     pub rotation_eps_rad: f64,
     /// Also converged when, between two consecutive correspondence searches,
     /// the fitness changed by less than this... (Open3D's
-    /// `ICPConvergenceCriteria::relative_fitness`, 1e-6 there). Default 0:
-    /// off, only the step thresholds count.
+    /// `ICPConvergenceCriteria::relative_fitness`). Default 1e-6 as in
+    /// Open3D: on simulated scans it stops after 2-4 iterations instead of
+    /// the ~8 the step thresholds alone take, with the same accuracy
+    /// (`register_eval eval`). 0 turns it off.
     pub relative_fitness: f64,
     /// ...and the inlier RMSE by less than this, metres (Open3D's
-    /// `relative_rmse`, 1e-6 there). Default 0: off.
+    /// `relative_rmse`). Default 1e-6 (1 µm).
     pub relative_rmse_m: f64,
     /// Robust kernel on the geometric residual (metres). Default Huber, k = 1 mm.
     pub kernel: RobustKernel,
@@ -57,8 +59,8 @@ impl Default for IcpConfig {
             max_iterations: 30,
             translation_eps_m: 1e-5,
             rotation_eps_rad: 1e-5,
-            relative_fitness: 0.0,
-            relative_rmse_m: 0.0,
+            relative_fitness: 1e-6,
+            relative_rmse_m: 1e-6,
             kernel: RobustKernel::Huber { k: 0.001 },
             min_inliers: 30,
             min_constraint_ratio: 1e-3,
