@@ -21,6 +21,12 @@ const BOUNDARY_VOTE_FACTOR: f64 = 1.5;
 /// Triangles per leaf.
 const LEAF_SIZE: usize = 4;
 
+/// Relative slack on the bound a known mesh point gives a closest-point query.
+const KNOWN_SLACK: f64 = 1e-6;
+
+/// Absolute slack on that bound, m.
+const KNOWN_SLACK_M: f64 = 1e-9;
+
 #[derive(Clone, Debug)]
 struct Node {
     lo: Vec3,
@@ -66,10 +72,25 @@ impl TriangleBvh {
     /// Builds the hierarchy. Degenerate triangles are kept (they only contribute
     /// as segments); indices must be in range (`mesh.validate()`).
     pub fn new(mesh: &TriangleMesh) -> Self {
+        let mut bvh = Self::geometry_only(mesh);
+        let (face_normals, edge_normals, vertex_normals) = pseudonormals(mesh, &bvh.tris);
+        let (boundary_edge, boundary_vertex) = boundaries(mesh);
+        bvh.face_normals = face_normals;
+        bvh.edge_normals = edge_normals;
+        bvh.vertex_normals = vertex_normals;
+        bvh.boundary_edge = boundary_edge;
+        bvh.boundary_vertex = boundary_vertex;
+        bvh
+    }
+
+    /// The hierarchy without pseudonormals and boundary flags, for
+    /// [`Self::closest_point`] and [`Self::ray_hit`] only (the signed queries
+    /// need [`Self::new`]); the same tree as `new` builds, at a fraction of
+    /// the cost.
+    pub(crate) fn geometry_only(mesh: &TriangleMesh) -> Self {
         let tris: Vec<[Vec3; 3]> = (0..mesh.triangles.len())
             .map(|t| mesh.triangle_vertices(t))
             .collect();
-        let (face_normals, edge_normals, vertex_normals) = pseudonormals(mesh, &tris);
         let centroids: Vec<Vec3> = tris.iter().map(|t| (t[0] + t[1] + t[2]) / 3.0).collect();
         let mut order: Vec<u32> = (0..tris.len() as u32).collect();
         let mut nodes = vec![Node {
@@ -81,18 +102,22 @@ impl TriangleBvh {
         if !tris.is_empty() {
             build(&tris, &centroids, &mut order, &mut nodes, 0, 0, tris.len());
         }
-        let (boundary_edge, boundary_vertex) = boundaries(mesh);
         Self {
-            boundary_edge,
-            boundary_vertex,
+            boundary_edge: Vec::new(),
+            boundary_vertex: Vec::new(),
             tris,
             order,
             nodes,
-            face_normals,
-            edge_normals,
-            vertex_normals,
+            face_normals: Vec::new(),
+            edge_normals: Vec::new(),
+            vertex_normals: Vec::new(),
             indices: mesh.triangles.clone(),
         }
+    }
+
+    /// The triangles indexed, in mesh order.
+    pub(crate) fn triangles(&self) -> &[[Vec3; 3]] {
+        &self.tris
     }
 
     /// Number of triangles indexed.
@@ -108,6 +133,25 @@ impl TriangleBvh {
     /// The closest point on the mesh within `max_dist_m` (use `f64::INFINITY`
     /// for no limit), or `None` if there is none.
     pub fn closest_point(&self, p: &Vec3, max_dist_m: f64) -> Option<ClosestHit> {
+        self.closest_point_near(p, max_dist_m, None)
+    }
+
+    /// [`Self::closest_point`] with `known`, any point on the mesh (e.g. the
+    /// closest point of a neighbouring query): its distance bounds the
+    /// search, so nearby queries in a row cost little. The answer is the
+    /// same as without it (the subtrees it prunes hold nothing as close as
+    /// the closest point, and the rest is visited in the same order).
+    pub fn closest_point_near(
+        &self,
+        p: &Vec3,
+        max_dist_m: f64,
+        known: Option<&Vec3>,
+    ) -> Option<ClosestHit> {
+        let max_dist_m = match known {
+            // Slack so rounding cannot prune the true closest triangle.
+            Some(k) => max_dist_m.min((k - p).norm() * (1.0 + KNOWN_SLACK) + KNOWN_SLACK_M),
+            None => max_dist_m,
+        };
         if self.tris.is_empty() {
             return None;
         }
@@ -173,13 +217,20 @@ impl TriangleBvh {
     /// plane the query is on, weighted by area over squared distance.
     pub fn signed_distance(&self, p: &Vec3, max_dist_m: f64) -> Option<f64> {
         let hit = self.closest_point(p, max_dist_m)?;
+        Some(self.signed_distance_of(p, &hit))
+    }
+
+    /// The signed distance of `p` given its closest point `hit` (from
+    /// [`Self::closest_point`] or [`Self::closest_point_near`]), signed as
+    /// [`Self::signed_distance`] does.
+    pub fn signed_distance_of(&self, p: &Vec3, hit: &ClosestHit) -> f64 {
         let d = hit.distance_sq.sqrt();
-        let side = if self.on_boundary(&hit) {
+        let side = if self.on_boundary(hit) {
             self.sign_vote(p, d * BOUNDARY_VOTE_FACTOR + 1e-4)
         } else {
-            (p - hit.point).dot(&self.hit_normal(&hit))
+            (p - hit.point).dot(&self.hit_normal(hit))
         };
-        Some(if side < 0.0 { -d } else { d })
+        if side < 0.0 { -d } else { d }
     }
 
     /// Whether `hit` lies on an open boundary (edge of one triangle, or a vertex touching one).

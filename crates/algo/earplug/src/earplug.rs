@@ -22,14 +22,16 @@ use f2e_geom::{TriangleMesh, Vec3};
 use rayon::prelude::*;
 
 use crate::anatomy::{EarAnatomy, orthonormal_pair};
-use crate::bvh::TriangleBvh;
+use crate::bvh::{ClosestHit, TriangleBvh};
 use crate::error::EarplugError;
+use crate::mould_core::near_samples;
 use crate::opening::opened_field;
 use crate::orientation::orient_consistently;
 use crate::primitives::{capped_cylinder, capsule, half_space, segment_distance};
 use crate::sdf_grid::SdfGrid;
 use crate::sign_repair::repair_signs;
-use crate::wall_thickness::wall_thickness;
+use crate::timing::timed;
+use crate::wall_thickness::wall_thickness_split;
 
 /// Samples whose skin-free terms are this many voxels outside skip the skin query.
 const SHORTCUT_VOXELS: f64 = 3.0;
@@ -363,14 +365,14 @@ pub fn build_earplug(
             "the ear mesh has no triangles".into(),
         ));
     }
-    let (ear, flipped) = orient_consistently(ear);
+    let (ear, flipped) = timed("orient", || orient_consistently(ear));
     if flipped > 0 {
         tracing::warn!(
             flipped,
             "ear model had inconsistently wound triangles; repaired"
         );
     }
-    let bvh = TriangleBvh::new(&ear);
+    let bvh = timed("skin bvh", || TriangleBvh::new(&ear));
     let layout = PlugLayout::new(anatomy, config);
     let band_m = SKIN_BAND_VOXELS * config.voxel_size_m + config.fit_allowance_m.abs();
     let skin_sd = |p: &Vec3| {
@@ -384,20 +386,71 @@ pub fn build_earplug(
     // soup of surface pieces the closest feature's normal can point the wrong
     // way over small pockets, which let the plug through the skin near the
     // canal entrance.
-    let mut skin = SdfGrid::sample(&lo, &hi, voxel, 2, |p| {
-        let (body, tab, _) = layout.shape_terms(p);
-        if body.min(tab) > SHORTCUT_VOXELS * voxel {
-            return f64::NAN;
+    // In the band the distance, beyond it only the side (as -∞ or +∞; the
+    // sign repair treats both as unknown, and the side is the answer for
+    // the samples it leaves unresolved). Queries along a row are bounded by
+    // the previous sample's closest point.
+    let exact = |p: &Vec3, known: &mut Option<Vec3>| {
+        let Some(hit) = bvh.closest_point_near(p, f64::INFINITY, known.as_ref()) else {
+            return f64::INFINITY;
+        };
+        *known = Some(hit.point);
+        let d = conservative_skin_distance_of(&bvh, p, &hit, voxel);
+        if hit.distance_sq <= band_m * band_m {
+            d
+        } else {
+            f64::INFINITY.copysign(d)
         }
-        // Beyond the band only the side matters: the repair finds it.
-        conservative_skin_distance(&bvh, p, band_m, voxel).unwrap_or(f64::INFINITY)
-    })?;
-    let repair = repair_signs(&mut skin.values, skin.dims, SIGN_FAR_VOXELS * voxel, band_m);
+    };
+    let layout_grid = SdfGrid::sample(&lo, &hi, voxel, 2, |_| 0.0)?;
+    let near = timed("skin mask", || {
+        near_samples(&layout_grid, bvh.triangles(), band_m)
+    });
+    let dims = layout_grid.dims;
+    // Samples near the skin, and beyond it those on the lattice of every
+    // second sample, are measured; the others beyond the band take the side
+    // their coarse cell's corners agree on, or are measured when they do not.
+    let coarse = timed("skin sample", || {
+        layout_grid.map_rows(
+            || None::<Vec3>,
+            |i, p, _, known| {
+                let (body, tab, _) = layout.shape_terms(p);
+                if body.min(tab) > SHORTCUT_VOXELS * voxel {
+                    return f64::NAN;
+                }
+                if !near[i] && !on_coarse_lattice(i, dims) {
+                    return PENDING as f64;
+                }
+                exact(p, known)
+            },
+        )
+    });
+    let mut skin = timed("skin far sides", || {
+        coarse.map_rows(
+            || None::<Vec3>,
+            |i, p, v, known| {
+                if !is_pending(v) {
+                    return v as f64;
+                }
+                match coarse_side(&coarse.values, i, dims) {
+                    Some(side) => f64::INFINITY.copysign(side),
+                    None => exact(p, known),
+                }
+            },
+        )
+    });
+    tracing::debug!(
+        skipped = skin.values.iter().filter(|v| v.is_nan()).count(),
+        in_band = skin.values.iter().filter(|v| v.is_finite()).count(),
+        beyond_band = skin.values.iter().filter(|v| v.is_infinite()).count(),
+        "skin samples"
+    );
+    let repair = timed("skin sign repair", || {
+        repair_signs(&mut skin.values, skin.dims, SIGN_FAR_VOXELS * voxel, band_m)
+    });
     let [nx, ny, _] = skin.dims;
     for &i in &repair.unresolved {
-        let p = skin.position(i % nx, (i / nx) % ny, i / (nx * ny));
-        let side = conservative_skin_distance(&bvh, &p, f64::INFINITY, voxel).unwrap_or(band_m);
-        skin.values[i] = band_m.copysign(side) as f32;
+        skin.values[i] = (band_m as f32).copysign(skin.values[i]);
     }
     tracing::debug!(
         flipped = repair.flipped,
@@ -405,22 +458,26 @@ pub fn build_earplug(
         "skin distance signs repaired"
     );
     let mut grid = skin.clone();
-    grid.values.par_iter_mut().enumerate().for_each(|(i, v)| {
-        let p = skin.position(i % nx, (i / nx) % ny, i / (nx * ny));
-        *v = layout.value(&p, voxel, *v as f64) as f32;
+    timed("plug field", || {
+        grid.values.par_iter_mut().enumerate().for_each(|(i, v)| {
+            let p = skin.position(i % nx, (i / nx) % ny, i / (nx * ny));
+            *v = layout.value(&p, voxel, *v as f64) as f32;
+        })
     });
     let seed = deepest_inside(&grid)
         .ok_or_else(|| EarplugError::EmptySolid("no sample lies inside the plug".into()))?;
-    let kept = grid.keep_component(&seed);
+    let kept = timed("keep component", || grid.keep_component(&seed));
     // Sealed pockets (the surface soup can leave single "skin" samples in the
     // air) would be voids in the plug.
-    let filled = grid.fill_cavities();
+    let filled = timed("fill cavities", || grid.fill_cavities());
     tracing::debug!(dims = ?grid.dims, kept, filled, "earplug grid");
     if config.opening_radius_m > 0.0 {
         // Intersected with the raw field: where the opening changes nothing
         // the raw surface stays (no second resampling of the skin contact).
-        let raw = grid.extract()?;
-        let opened = opened_field(&raw, config.opening_radius_m, &grid)?;
+        let raw = timed("raw extract", || grid.extract())?;
+        let opened = timed("opening", || {
+            opened_field(&raw, config.opening_radius_m, &grid)
+        })?;
         // The opened field's own resampling drift (a fraction of a voxel)
         // must not pull the contact surface in.
         let slack = (OPENING_SLACK_VOXELS * voxel) as f32;
@@ -428,8 +485,8 @@ pub fn build_earplug(
             *v = v.max(*o - slack);
         }
     }
-    let mut mesh = grid.extract()?;
-    let checks = check_mesh(&mesh);
+    let mut mesh = timed("final extract", || grid.extract())?;
+    let checks = timed("checks", || check_mesh(&mesh));
     if !checks.is_solid() {
         return Err(EarplugError::ChecksFailed {
             what: "earplug".into(),
@@ -437,14 +494,17 @@ pub fn build_earplug(
         });
     }
     mesh.compute_vertex_normals();
-    let skin_contact = classify_skin_contact(&mesh, &layout, &skin_sd, config.voxel_size_m);
-    let fit_errors: Vec<f64> = mesh
-        .vertices
-        .par_iter()
-        .zip(&skin_contact)
-        .filter(|(_, c)| **c)
-        .map(|(v, _)| skin_sd(v) + config.fit_allowance_m)
-        .collect();
+    let skin_contact = timed("skin contact", || {
+        classify_skin_contact(&mesh, &layout, &skin_sd, config.voxel_size_m)
+    });
+    let fit_errors: Vec<f64> = timed("fit errors", || {
+        mesh.vertices
+            .par_iter()
+            .zip(&skin_contact)
+            .filter(|(_, c)| **c)
+            .map(|(v, _)| skin_sd(v) + config.fit_allowance_m)
+            .collect()
+    });
     let skin_fit_rms_m = if fit_errors.is_empty() {
         0.0
     } else {
@@ -468,10 +528,10 @@ pub fn build_earplug(
             h.abs() < FACEPLATE_RIM_BAND_M && tab > config.voxel_size_m
         })
         .collect();
-    let walls: Vec<bool> = near_rim.iter().map(|r| !r).collect();
     let min_hit = 0.5 * config.voxel_size_m;
-    let min_wall_thickness_m = wall_thickness(&mesh, min_hit, &walls).min_m;
-    let faceplate_edge_min_thickness_m = wall_thickness(&mesh, min_hit, &near_rim).min_m;
+    let (rim, walls) = timed("walls", || wall_thickness_split(&mesh, min_hit, &near_rim));
+    let min_wall_thickness_m = walls.min_m;
+    let faceplate_edge_min_thickness_m = rim.min_m;
     Ok(EarplugResult {
         volume_m3: checks.volume_m3,
         bounding_size_m: bhi - blo,
@@ -491,23 +551,72 @@ pub fn build_earplug(
     })
 }
 
-/// Signed distance to the skin within `max_m`, counting a point as tissue
+/// Signed distance to the skin from its closest point `hit`, counting a point as tissue
 /// when its closest skin point is on an open boundary more than
 /// [`BEHIND_HOLE_VOXELS`] away: behind a hole (a canal end or a fold the scan did not see) the side
 /// is unknown, and the plug must not fill what may be tissue. Small pockets
 /// this gets wrong in the air are put right by the sign repair.
-fn conservative_skin_distance(
+fn conservative_skin_distance_of(
     bvh: &TriangleBvh,
     p: &Vec3,
-    max_m: f64,
+    hit: &ClosestHit,
     voxel_m: f64,
-) -> Option<f64> {
-    let hit = bvh.closest_point(p, max_m)?;
+) -> f64 {
     let d = hit.distance_sq.sqrt();
-    if bvh.on_boundary(&hit) && d > BEHIND_HOLE_VOXELS * voxel_m {
-        return Some(-d);
+    if bvh.on_boundary(hit) && d > BEHIND_HOLE_VOXELS * voxel_m {
+        return -d;
     }
-    bvh.signed_distance(p, max_m)
+    bvh.signed_distance_of(p, hit)
+}
+
+/// Marks a skin sample whose side is taken from its coarse cell.
+const PENDING: f32 = f32::MAX;
+
+/// Whether a skin sample is [`PENDING`].
+fn is_pending(v: f32) -> bool {
+    v.to_bits() == PENDING.to_bits()
+}
+
+/// Whether sample `i` has even coordinates (the coarse lattice).
+fn on_coarse_lattice(i: usize, dims: [usize; 3]) -> bool {
+    let [nx, ny, _] = dims;
+    let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
+    x.is_multiple_of(2) && y.is_multiple_of(2) && z.is_multiple_of(2)
+}
+
+/// The side (±1) all coarse-lattice corners of sample `i`'s cell share, if
+/// they are all measured and agree.
+fn coarse_side(values: &[f32], i: usize, dims: [usize; 3]) -> Option<f64> {
+    let [nx, ny, nz] = dims;
+    let c = [i % nx, (i / nx) % ny, i / (nx * ny)];
+    let n = [nx, ny, nz];
+    let mut range = [(0usize, 0usize); 3];
+    for k in 0..3 {
+        range[k] = if c[k].is_multiple_of(2) {
+            (c[k], c[k])
+        } else if c[k] + 1 < n[k] {
+            (c[k] - 1, c[k] + 1)
+        } else {
+            return None;
+        };
+    }
+    let mut side: Option<bool> = None;
+    for z in [range[2].0, range[2].1] {
+        for y in [range[1].0, range[1].1] {
+            for x in [range[0].0, range[0].1] {
+                let v = values[x + nx * (y + ny * z)];
+                if v.is_nan() || is_pending(v) {
+                    return None;
+                }
+                let negative = v < 0.0;
+                if side.is_some_and(|s| s != negative) {
+                    return None;
+                }
+                side = Some(negative);
+            }
+        }
+    }
+    side.map(|negative| if negative { -1.0 } else { 1.0 })
 }
 
 fn deepest_inside(grid: &SdfGrid) -> Option<Vec3> {

@@ -34,6 +34,7 @@ pub mod orientation;
 pub mod primitives;
 pub mod sdf_grid;
 pub mod sign_repair;
+mod timing;
 pub mod wall_thickness;
 
 pub use anatomy::{EarAnatomy, EarHint, detect_anatomy};

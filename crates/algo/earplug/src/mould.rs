@@ -30,6 +30,7 @@ use crate::error::EarplugError;
 use crate::mould_core::{MouldCore, banded_distance_grid, fill_cores};
 use crate::primitives::{aabb, capped_cylinder};
 use crate::sdf_grid::SdfGrid;
+use crate::timing::timed;
 
 /// The plug's distance is exact within this many voxels of its surface.
 const PLUG_BAND_VOXELS: f64 = 3.0;
@@ -187,7 +188,7 @@ pub fn build_mould_with_cores(
     }
     plug.validate()
         .map_err(|e| EarplugError::InvalidMesh(e.to_string()))?;
-    let plug_checks = check_mesh(plug);
+    let plug_checks = timed("mould: plug checks", || check_mesh(plug));
     if !plug_checks.is_solid() {
         return Err(EarplugError::InvalidMesh(format!(
             "the plug is not a solid: {}",
@@ -198,10 +199,14 @@ pub fn build_mould_with_cores(
     let (filled, pins_in_cavity_m3) = if cores.is_empty() {
         (plug.clone(), 0.0)
     } else {
-        fill_cores(plug, cores, config.voxel_size_m)?
+        timed("mould: fill cores", || {
+            fill_cores(plug, cores, config.voxel_size_m)
+        })?
     };
     let plug = &filled;
-    let draw = best_draw_direction(plug, config);
+    let draw = timed("mould: draw direction", || {
+        best_draw_direction(plug, config)
+    });
     // Mould frame: z along the draw direction.
     let (e1, e2) = orthonormal_pair(&draw);
     let r = nalgebra::Matrix3::from_rows(&[e1.transpose(), e2.transpose(), draw.transpose()]);
@@ -214,9 +219,11 @@ pub fn build_mould_with_cores(
     let (plo, phi) = local
         .bounds()
         .ok_or_else(|| EarplugError::InvalidMesh("empty plug".into()))?;
-    let mut cols = columns(&local_bvh, &plo, &phi, config.column_spacing_m);
+    let mut cols = timed("mould: columns", || {
+        columns(&local_bvh, &plo, &phi, config.column_spacing_m)
+    });
     let (undercut_area_m2, max_undercut_depth_m) = undercut_stats(&cols);
-    fill_parting(&mut cols);
+    timed("mould: fill parting", || fill_parting(&mut cols));
     // Block: the wall around the plug plus room for the keys in x and y.
     let key_zone = config.key_diameter_m + 2.0 * config.key_clearance_m + 2e-3;
     let lo = plo
@@ -269,25 +276,44 @@ pub fn build_mould_with_cores(
     // band (all marching cubes needs), beyond it only the side, from the
     // sign repair (the plug is closed, so components are one-sided).
     let band_m = PLUG_BAND_VOXELS * config.voxel_size_m;
-    let plug_sd = banded_distance_grid(&local_bvh, &lo, &hi, config.voxel_size_m, band_m)?;
+    let plug_sd = timed("mould: plug distance", || {
+        banded_distance_grid(&local_bvh, &lo, &hi, config.voxel_size_m, band_m)
+    })?;
     let sample =
         |half: Half, bare: bool| plug_sd.map(|p, plug| fields.value(p, half, bare, plug as f64));
-    let half_a_local = sample(Half::A, false).extract()?;
-    let half_b_local = sample(Half::B, false).extract()?;
+    // The four fields are independent: sampled and extracted side by side.
     // The cavity is measured on the bare halves (the sprue and vents open it).
-    let bare_a = sample(Half::A, true).extract()?;
-    let bare_b = sample(Half::B, true).extract()?;
+    let ((half_a_local, half_b_local), (bare_a, bare_b)) = timed("mould: halves", || {
+        rayon::join(
+            || {
+                rayon::join(
+                    || sample(Half::A, false).extract(),
+                    || sample(Half::B, false).extract(),
+                )
+            },
+            || {
+                rayon::join(
+                    || sample(Half::A, true).extract(),
+                    || sample(Half::B, true).extract(),
+                )
+            },
+        )
+    });
+    let (half_a_local, half_b_local, bare_a, bare_b) =
+        (half_a_local?, half_b_local?, bare_a?, bare_b?);
     // The block extracted on the same grid has the same chamfered block edges.
-    let block_mc =
-        SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| aabb(p, &lo, &hi))?.extract()?;
+    let block_mc = timed("mould: block", || {
+        SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| aabb(p, &lo, &hi))?.extract()
+    })?;
     // What is cast: the space the bare halves leave, minus the pins in it.
     let cavity_volume_m3 = block_mc.signed_volume_m3()
         - bare_a.signed_volume_m3()
         - bare_b.signed_volume_m3()
         - pins_in_cavity_m3;
     let plug_volume_m3 = plug_checks.volume_m3;
-    let checks_a = check_mesh(&half_a_local);
-    let checks_b = check_mesh(&half_b_local);
+    let (checks_a, checks_b) = timed("mould: checks", || {
+        rayon::join(|| check_mesh(&half_a_local), || check_mesh(&half_b_local))
+    });
     for (what, c) in [("mould half A", &checks_a), ("mould half B", &checks_b)] {
         if !c.is_solid() {
             return Err(EarplugError::ChecksFailed {
@@ -296,8 +322,9 @@ pub fn build_mould_with_cores(
             });
         }
     }
-    let key_clearance_measured_m =
-        measure_key_clearance(&half_a_local, &half_b_local, &keys, config);
+    let key_clearance_measured_m = timed("mould: key clearance", || {
+        measure_key_clearance(&half_a_local, &half_b_local, &keys, config)
+    });
     let plug_from_mould = mould_from_plug.inverse();
     let (half_a_print, half_b_print) =
         lay_flat(&half_a_local, &half_b_local, &lo, &hi, config.layout_gap_m);
@@ -647,7 +674,7 @@ fn measure_key_clearance(
     keys: &[Vec3],
     config: &MouldConfig,
 ) -> f64 {
-    let bvh_b = TriangleBvh::new(b);
+    let bvh_b = TriangleBvh::geometry_only(b);
     let r = 0.5 * config.key_diameter_m;
     let mut d: Vec<f64> = a
         .vertices
@@ -701,7 +728,7 @@ fn undercut_count(plug: &TriangleMesh, d: &Vec3, spacing_m: f64) -> usize {
         plug.vertices.iter().map(|v| r * v).collect(),
         plug.triangles.clone(),
     );
-    let lb = TriangleBvh::new(&local);
+    let lb = TriangleBvh::geometry_only(&local);
     let (lo, hi) = local.bounds().unwrap_or((Vec3::zeros(), Vec3::zeros()));
     columns(&lb, &lo, &hi, spacing_m)
         .undercut
@@ -719,7 +746,7 @@ fn undercut_fine(plug: &TriangleMesh, d: &Vec3, spacing_m: f64) -> (f64, f64) {
         plug.vertices.iter().map(|v| r * v).collect(),
         plug.triangles.clone(),
     );
-    let lb = TriangleBvh::new(&local);
+    let lb = TriangleBvh::geometry_only(&local);
     let (lo, hi) = local.bounds().unwrap_or((Vec3::zeros(), Vec3::zeros()));
     let (area, depth) = undercut_stats(&columns(&lb, &lo, &hi, spacing_m));
     (depth, area)

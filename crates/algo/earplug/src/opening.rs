@@ -14,9 +14,14 @@ use crate::bvh::TriangleBvh;
 use crate::error::EarplugError;
 use crate::mould_core::banded_distance_on;
 use crate::sdf_grid::SdfGrid;
+use crate::timing::timed;
 
 /// Distances are exact this many voxels beyond the radius.
 const BAND_VOXELS: f64 = 3.0;
+
+/// The opening is computed on the layout's samples within the band plus
+/// this many voxels of the mesh's bounding box.
+const CROP_MARGIN_VOXELS: usize = 3;
 
 /// The distance field of `mesh` (closed, outward) opened with balls of
 /// `radius_m`, sampled on the layout of `layout`. Keeps the eroded piece
@@ -27,7 +32,32 @@ pub fn opened_field(
     layout: &SdfGrid,
 ) -> Result<SdfGrid, EarplugError> {
     let band_m = radius_m + BAND_VOXELS * layout.voxel_size_m;
-    let solid = banded_distance_on(&TriangleBvh::new(mesh), layout, band_m);
+    // Everything happens within the band of the mesh: the work is done on
+    // the part of the layout around it, and the samples beyond are outside
+    // by the band (as the sign repair would find them).
+    let (lo, hi) = mesh
+        .bounds()
+        .ok_or_else(|| EarplugError::EmptySolid("nothing to open".into()))?;
+    let margin = (band_m / layout.voxel_size_m).ceil() as usize + CROP_MARGIN_VOXELS;
+    let (offset, dims) = layout.index_box(&lo, &hi, margin);
+    let part = layout.crop(offset, dims);
+    let opened = opened_part(mesh, radius_m, band_m, &part)?;
+    let mut out = layout.clone();
+    out.values.fill((band_m - radius_m) as f32);
+    opened.paste_into(&mut out, offset);
+    Ok(out)
+}
+
+/// [`opened_field`] on `layout`, which holds the mesh and its band.
+fn opened_part(
+    mesh: &TriangleMesh,
+    radius_m: f64,
+    band_m: f64,
+    layout: &SdfGrid,
+) -> Result<SdfGrid, EarplugError> {
+    let solid = timed("opening: solid distance", || {
+        banded_distance_on(&TriangleBvh::new(mesh), layout, band_m)
+    });
     let mut eroded = solid.map(|_, v| v as f64 + radius_m);
     let (deepest, value) = eroded
         .values
@@ -44,9 +74,11 @@ pub fn opened_field(
     }
     let [nx, ny, _] = eroded.dims;
     let seed: Vec3 = eroded.position(deepest % nx, (deepest / nx) % ny, deepest / (nx * ny));
-    eroded.keep_component(&seed);
-    let core = eroded.extract()?;
-    let opened = banded_distance_on(&TriangleBvh::new(&core), layout, band_m);
+    timed("opening: keep", || eroded.keep_component(&seed));
+    let core = timed("opening: core extract", || eroded.extract())?;
+    let opened = timed("opening: core distance", || {
+        banded_distance_on(&TriangleBvh::new(&core), layout, band_m)
+    });
     Ok(opened.map(|_, v| v as f64 - radius_m))
 }
 

@@ -35,6 +35,22 @@ impl SdfGrid {
         pad_voxels: usize,
         f: impl Fn(&Vec3) -> f64 + Sync,
     ) -> Result<Self, EarplugError> {
+        Self::sample_rows(lo, hi, voxel_size_m, pad_voxels, || (), |p, _| f(p))
+    }
+
+    /// [`Self::sample`] row by row: the rows along x are sampled in parallel,
+    /// each in order of x with a state from `init` that `f` may keep between
+    /// neighbouring samples (e.g. a hint that makes the next query cheaper;
+    /// the samples must not depend on it, so the grid is the same however
+    /// the rows are split between threads).
+    pub fn sample_rows<S>(
+        lo: &Vec3,
+        hi: &Vec3,
+        voxel_size_m: f64,
+        pad_voxels: usize,
+        init: impl Fn() -> S + Sync,
+        f: impl Fn(&Vec3, &mut S) -> f64 + Sync,
+    ) -> Result<Self, EarplugError> {
         if !(voxel_size_m.is_finite() && voxel_size_m > 0.0) {
             return Err(EarplugError::InvalidConfig(format!(
                 "voxel_size_m must be positive, got {voxel_size_m}"
@@ -50,37 +66,103 @@ impl SdfGrid {
                 "grid of {dims:?} samples at {voxel_size_m} m is too large; raise voxel_size_m"
             )));
         }
-        let (nx, ny) = (dims[0], dims[1]);
-        let values: Vec<f32> = (0..total)
-            .into_par_iter()
-            .map(|i| {
-                let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
-                let p = origin + Vec3::new(x as f64, y as f64, z as f64) * voxel_size_m;
-                f(&p) as f32
-            })
-            .collect();
-        Ok(Self {
+        let mut grid = Self {
             dims,
             origin,
             voxel_size_m,
-            values,
-        })
+            values: vec![0.0; total],
+        };
+        grid.fill_rows(init, |_, p, _, state| f(p, state));
+        Ok(grid)
     }
 
     /// A grid with the same layout whose samples are `f(position, own sample)`.
     pub fn map(&self, f: impl Fn(&Vec3, f32) -> f64 + Sync) -> Self {
+        self.map_rows(|| (), |_, p, v, _| f(p, v))
+    }
+
+    /// [`Self::map`] row by row with a per-row state (see [`Self::sample_rows`]):
+    /// `f(index, position, own sample, state)`.
+    pub fn map_rows<S>(
+        &self,
+        init: impl Fn() -> S + Sync,
+        f: impl Fn(usize, &Vec3, f32, &mut S) -> f64 + Sync,
+    ) -> Self {
+        let mut out = self.clone();
+        out.fill_rows(init, f);
+        out
+    }
+
+    /// Replaces every sample by `f(index, position, sample, row state)`, rows in parallel.
+    fn fill_rows<S>(
+        &mut self,
+        init: impl Fn() -> S + Sync,
+        f: impl Fn(usize, &Vec3, f32, &mut S) -> f64 + Sync,
+    ) {
         let [nx, ny, _] = self.dims;
-        let values = self
-            .values
-            .par_iter()
+        let (origin, h) = (self.origin, self.voxel_size_m);
+        self.values
+            .par_chunks_mut(nx)
             .enumerate()
-            .map(|(i, &v)| f(&self.position(i % nx, (i / nx) % ny, i / (nx * ny)), v) as f32)
-            .collect();
+            .for_each(|(row, values)| {
+                let (y, z) = (row % ny, row / ny);
+                let mut state = init();
+                for (x, v) in values.iter_mut().enumerate() {
+                    let p = origin + Vec3::new(x as f64, y as f64, z as f64) * h;
+                    *v = f(row * nx + x, &p, *v, &mut state) as f32;
+                }
+            });
+    }
+
+    /// The first sample index and the sample counts of the part of the grid
+    /// covering `[lo, hi]` plus `margin` samples (clamped to the grid).
+    pub(crate) fn index_box(
+        &self,
+        lo: &Vec3,
+        hi: &Vec3,
+        margin: usize,
+    ) -> ([usize; 3], [usize; 3]) {
+        let h = self.voxel_size_m;
+        let mut first = [0usize; 3];
+        let mut count = [0usize; 3];
+        for k in 0..3 {
+            let n = self.dims[k] as f64;
+            let a = (((lo[k] - self.origin[k]) / h).floor() - margin as f64).clamp(0.0, n - 1.0);
+            let b = (((hi[k] - self.origin[k]) / h).ceil() + margin as f64).clamp(a, n - 1.0);
+            first[k] = a as usize;
+            count[k] = b as usize - a as usize + 1;
+        }
+        (first, count)
+    }
+
+    /// The samples from index `first`, `dims` of them per axis, as a grid of its own.
+    pub(crate) fn crop(&self, first: [usize; 3], dims: [usize; 3]) -> Self {
+        let [nx, ny, _] = self.dims;
+        let mut values = Vec::with_capacity(dims[0] * dims[1] * dims[2]);
+        for z in 0..dims[2] {
+            for y in 0..dims[1] {
+                let row = first[0] + nx * (first[1] + y + ny * (first[2] + z));
+                values.extend_from_slice(&self.values[row..row + dims[0]]);
+            }
+        }
         Self {
-            dims: self.dims,
-            origin: self.origin,
+            dims,
+            origin: self.position(first[0], first[1], first[2]),
             voxel_size_m: self.voxel_size_m,
             values,
+        }
+    }
+
+    /// Writes this grid's samples into `full` from index `first` (the inverse of [`Self::crop`]).
+    pub(crate) fn paste_into(&self, full: &mut SdfGrid, first: [usize; 3]) {
+        let [nx, ny, _] = full.dims;
+        let [cx, cy, cz] = self.dims;
+        for z in 0..cz {
+            for y in 0..cy {
+                let row = first[0] + nx * (first[1] + y + ny * (first[2] + z));
+                let src = cx * (y + cy * z);
+                full.values[row..row + cx].copy_from_slice(&self.values[src..src + cx]);
+            }
         }
     }
 

@@ -22,26 +22,47 @@ pub struct WallThickness {
 /// Thickness of `mesh` (closed, outward) by inward rays from the vertices
 /// where `include` is true (all of them when `include` is empty).
 pub fn wall_thickness(mesh: &TriangleMesh, min_hit_m: f64, include: &[bool]) -> WallThickness {
-    let mut m = mesh.clone();
-    if m.normals.is_none() {
-        m.compute_vertex_normals();
-    }
-    let normals = m.normals.clone().unwrap_or_default();
-    let bvh = TriangleBvh::new(&m);
-    let mut t: Vec<f64> = m
+    let split: Vec<bool> = (0..mesh.vertices.len())
+        .map(|i| include.get(i).copied().unwrap_or(true))
+        .collect();
+    wall_thickness_split(mesh, min_hit_m, &split).0
+}
+
+/// [`wall_thickness`] of the vertices where `split` is true and of the rest,
+/// with one hierarchy and one ray per vertex.
+pub fn wall_thickness_split(
+    mesh: &TriangleMesh,
+    min_hit_m: f64,
+    split: &[bool],
+) -> (WallThickness, WallThickness) {
+    let computed;
+    let normals = match &mesh.normals {
+        Some(n) if n.len() == mesh.vertices.len() => n,
+        _ => {
+            let mut m = mesh.clone();
+            m.compute_vertex_normals();
+            computed = m.normals.unwrap_or_default();
+            &computed
+        }
+    };
+    let bvh = TriangleBvh::geometry_only(mesh);
+    let hits: Vec<(bool, f64)> = mesh
         .vertices
         .par_iter()
-        .zip(&normals)
+        .zip(normals)
         .enumerate()
-        .filter(|(i, _)| include.get(*i).copied().unwrap_or(true))
-        .filter_map(|(_, (v, n))| {
+        .filter_map(|(i, (v, n))| {
             bvh.ray_hit(v, &(-n), min_hit_m, f64::INFINITY)
-                .map(|(s, _)| s)
+                .map(|(s, _)| (split.get(i).copied().unwrap_or(false), s))
         })
         .collect();
-    t.sort_by(f64::total_cmp);
-    WallThickness {
-        min_m: t.first().copied().unwrap_or(f64::INFINITY),
-        p01_m: t.get(t.len() / 100).copied().unwrap_or(f64::INFINITY),
-    }
+    let stats = |side: bool| {
+        let mut t: Vec<f64> = hits.iter().filter(|h| h.0 == side).map(|h| h.1).collect();
+        t.sort_by(f64::total_cmp);
+        WallThickness {
+            min_m: t.first().copied().unwrap_or(f64::INFINITY),
+            p01_m: t.get(t.len() / 100).copied().unwrap_or(f64::INFINITY),
+        }
+    };
+    (stats(true), stats(false))
 }
