@@ -101,9 +101,20 @@ pub(crate) fn run(
     let mut iterations = 0;
     let mut previous_step: Option<Vec6> = None;
     let mut previous_fit: Option<(f64, f64)> = None;
+    // The inlier pairs of the last search, when the loop stops without
+    // moving after it (the evaluation would repeat that very search).
+    let mut final_pairs = None;
+    let normals = target.normals.as_deref().unwrap_or(&[]);
     for _ in 0..config.max_iterations {
         iterations += 1;
-        let system = build_system(source, target_index, &target_from_source, objective, config);
+        let (system, pairs) = build_system(
+            source,
+            normals,
+            target_index,
+            &target_from_source,
+            objective,
+            config,
+        );
         if system.inliers < config.min_inliers.max(6) {
             break;
         }
@@ -115,6 +126,7 @@ pub(crate) fn run(
             && (fit.1 - prev.1).abs() < config.relative_rmse_m
         {
             converged = true;
+            final_pairs = Some((pairs, system.sum_sq_m2));
             break;
         }
         previous_fit = Some(fit);
@@ -135,10 +147,19 @@ pub(crate) fn run(
         }
         previous_step = Some(step);
     }
+    let (pairs, sum_sq) = final_pairs.unwrap_or_else(|| {
+        inlier_pairs(
+            source,
+            target,
+            target_index,
+            &target_from_source,
+            config.max_correspondence_distance_m,
+        )
+    });
     evaluate(
-        source,
-        target,
-        target_index,
+        source.len(),
+        &pairs,
+        sum_sq,
         target_from_source,
         converged,
         iterations,
@@ -154,23 +175,27 @@ fn is_small(step: &Vec6, config: &IcpConfig) -> bool {
 
 /// Associates every source point with its nearest target point within the
 /// correspondence distance and accumulates the variant's normal equations
-/// (fixed chunks, summed in order: reproducible).
+/// (fixed chunks, summed in order: reproducible). Also returns the inlier
+/// pairs `(aligned source point, target normal)`, exactly as
+/// [`inlier_pairs`] finds them at this transform.
 fn build_system(
     source: &PointCloud,
+    target_normals: &[Vec3],
     target_index: &impl NearestNeighbors,
     target_from_source: &Se3,
     objective: &impl Objective,
     config: &IcpConfig,
-) -> System {
+) -> (System, Vec<(Vec3, Vec3)>) {
     let max_sq = config.max_correspondence_distance_m.powi(2);
     let rotation = target_from_source.rotation.matrix();
     let t = target_from_source.translation;
-    source
+    let chunks: Vec<(System, Vec<(Vec3, Vec3)>)> = source
         .points
         .par_chunks(CHUNK)
         .enumerate()
         .map(|(c, chunk)| {
             let mut system = System::zero();
+            let mut pairs = Vec::with_capacity(chunk.len());
             for (k, p) in chunk.iter().enumerate() {
                 let pa = rotation * p + t;
                 if let Some(nb) = target_index.nearest(&pa)
@@ -178,6 +203,9 @@ fn build_system(
                 {
                     system.inliers += 1;
                     system.sum_sq_m2 += nb.distance_sq;
+                    if let Some(n) = target_normals.get(nb.index) {
+                        pairs.push((pa, *n));
+                    }
                     objective.linearize(
                         c * CHUNK + k,
                         &pa,
@@ -188,11 +216,16 @@ fn build_system(
                     );
                 }
             }
-            system
+            (system, pairs)
         })
-        .collect::<Vec<_>>()
-        .iter()
-        .fold(System::zero(), |a, b| a.add(b))
+        .collect();
+    let mut system = System::zero();
+    let mut pairs = Vec::with_capacity(chunks.iter().map(|c| c.1.len()).sum());
+    for (s, p) in chunks {
+        system = system.add(&s);
+        pairs.extend(p);
+    }
+    (system, pairs)
 }
 
 /// `δ = −H⁻¹ g` with a tiny Levenberg damping so that unconstrained
@@ -207,25 +240,19 @@ fn solve(system: &System) -> Option<Vec6> {
     step.iter().all(|x| x.is_finite()).then_some(step)
 }
 
-/// Fitness, RMSE, information and conditioning at the final transform.
+/// Fitness, RMSE, information and conditioning at the final transform, from
+/// its inlier `pairs` and their squared distances' sum.
 fn evaluate(
-    source: &PointCloud,
-    target: &PointCloud,
-    target_index: &impl NearestNeighbors,
+    num_source: usize,
+    pairs: &[(Vec3, Vec3)],
+    sum_sq: f64,
     target_from_source: Se3,
     converged: bool,
     iterations: usize,
     config: &IcpConfig,
 ) -> IcpResult {
-    let (pairs, sum_sq) = inlier_pairs(
-        source,
-        target,
-        target_index,
-        &target_from_source,
-        config.max_correspondence_distance_m,
-    );
     let n = pairs.len();
-    let ratio = constraint_ratio(&pairs);
+    let ratio = constraint_ratio(pairs);
     let degenerate = ratio < config.min_constraint_ratio;
     IcpResult {
         target_from_source,
@@ -233,13 +260,13 @@ fn evaluate(
         degenerate,
         iterations,
         num_inliers: n,
-        fitness: n as f64 / source.len().max(1) as f64,
+        fitness: n as f64 / num_source.max(1) as f64,
         rmse_m: if n > 0 {
             (sum_sq / n as f64).sqrt()
         } else {
             0.0
         },
-        information: information_from_pairs(&pairs),
+        information: information_from_pairs(pairs),
         constraint_ratio: ratio,
     }
 }
