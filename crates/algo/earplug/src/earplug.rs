@@ -33,6 +33,10 @@ use crate::sign_repair::repair_signs;
 use crate::timing::timed;
 use crate::wall_thickness::wall_thickness_split;
 
+/// The skin triangles kept are those near the plug's bounds grown by this
+/// many voxels (more than the grid's padding plus its rounding).
+const GRID_PAD_VOXELS: f64 = 4.0;
+
 /// Samples whose skin-free terms are this many voxels outside skip the skin query.
 const SHORTCUT_VOXELS: f64 = 3.0;
 
@@ -372,15 +376,18 @@ pub fn build_earplug(
             "ear model had inconsistently wound triangles; repaired"
         );
     }
-    let bvh = timed("skin bvh", || TriangleBvh::new(&ear));
     let layout = PlugLayout::new(anatomy, config);
+    let (lo, hi) = layout.bounds();
+    let voxel = config.voxel_size_m;
+    let skin_mesh = timed("skin crop", || skin_near_box(&ear, &lo, &hi, voxel));
+    let bvh = timed("skin bvh", || {
+        TriangleBvh::new(skin_mesh.as_ref().unwrap_or(&ear))
+    });
     let band_m = SKIN_BAND_VOXELS * config.voxel_size_m + config.fit_allowance_m.abs();
     let skin_sd = |p: &Vec3| {
         bvh.signed_distance(p, f64::INFINITY)
             .unwrap_or(f64::INFINITY)
     };
-    let (lo, hi) = layout.bounds();
-    let voxel = config.voxel_size_m;
     // The skin distance, only where the plug's other terms leave it a say
     // (NaN elsewhere), clamped to the band; then its signs repaired: on a
     // soup of surface pieces the closest feature's normal can point the wrong
@@ -567,6 +574,31 @@ fn conservative_skin_distance_of(
         return -d;
     }
     bvh.signed_distance_of(p, hit)
+}
+
+/// The triangles of `ear` that can matter to a point in the box `[lo, hi]`
+/// (grown by the grid's padding), or `None` when that is all of them or the
+/// box holds no skin. When some triangle meets the box, every point in it is
+/// within the box's diagonal of the skin, so its closest point, the features
+/// and pseudonormals around it and the sign vote lie on triangles within the
+/// diagonal of the box: the queries answer as on the whole mesh.
+fn skin_near_box(ear: &TriangleMesh, lo: &Vec3, hi: &Vec3, voxel_m: f64) -> Option<TriangleMesh> {
+    let pad = Vec3::repeat(GRID_PAD_VOXELS * voxel_m);
+    let (lo, hi) = (lo - pad, hi + pad);
+    let reach = (hi - lo).norm();
+    let box_gap = |a: &Vec3, b: &Vec3| (lo - b).sup(&(a - hi)).sup(&Vec3::zeros()).norm();
+    let mut meets = false;
+    let triangles: Vec<[u32; 3]> = (0..ear.triangles.len())
+        .filter(|&t| {
+            let [a, b, c] = ear.triangle_vertices(t);
+            let gap = box_gap(&a.inf(&b).inf(&c), &a.sup(&b).sup(&c));
+            meets |= gap <= 0.0;
+            gap <= reach
+        })
+        .map(|t| ear.triangles[t])
+        .collect();
+    (meets && triangles.len() < ear.triangles.len())
+        .then(|| TriangleMesh::new(ear.vertices.clone(), triangles))
 }
 
 /// Marks a skin sample whose side is taken from its coarse cell.
