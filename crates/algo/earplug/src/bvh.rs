@@ -9,11 +9,10 @@
 //! for closed meshes and, near the surface, for open ones (positive on the side
 //! the normals point to).
 
-use std::collections::HashMap;
-
 use f2e_geom::{TriangleMesh, Vec3};
 
 use crate::closest_point_triangle::{TriangleFeature, closest_point_triangle};
+use crate::edge_hash::{EdgeMap, edge_map};
 
 /// Boundary hits are signed by the triangles within this factor of the distance.
 const BOUNDARY_VOTE_FACTOR: f64 = 1.5;
@@ -416,7 +415,7 @@ fn ray_triangle(origin: &Vec3, dir: &Vec3, tri: &[Vec3; 3]) -> Option<f64> {
 
 /// Boundary flags of edges (per triangle corner) and vertices.
 fn boundaries(mesh: &TriangleMesh) -> (Vec<[bool; 3]>, Vec<bool>) {
-    let mut count: HashMap<(u32, u32), u32> = HashMap::with_capacity(mesh.triangles.len() * 3 / 2);
+    let mut count: EdgeMap<u32> = edge_map(mesh.triangles.len() * 3 / 2);
     for idx in &mesh.triangles {
         for k in 0..3 {
             let (a, b) = (idx[k], idx[(k + 1) % 3]);
@@ -455,7 +454,7 @@ fn pseudonormals(mesh: &TriangleMesh, tris: &[[Vec3; 3]]) -> Pseudonormals {
             if len > 0.0 { n / len } else { Vec3::zeros() }
         })
         .collect();
-    let mut edge_sum: HashMap<(u32, u32), Vec3> = HashMap::with_capacity(tris.len() * 3 / 2);
+    let mut edge_sum: EdgeMap<Vec3> = edge_map(tris.len() * 3 / 2);
     let mut vertex = vec![Vec3::zeros(); mesh.vertices.len()];
     for (t, idx) in mesh.triangles.iter().enumerate() {
         for k in 0..3 {

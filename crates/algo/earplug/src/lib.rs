@@ -26,6 +26,7 @@ pub mod anatomy;
 pub mod bvh;
 pub mod closest_point_triangle;
 pub mod earplug;
+mod edge_hash;
 pub mod error;
 pub mod mould;
 pub mod mould_core;

@@ -6,15 +6,15 @@
 //! triangles in a correctly oriented surface are repaired and the majority
 //! orientation (skin to air) is kept.
 
-use std::collections::HashMap;
-
 use f2e_geom::TriangleMesh;
+
+use crate::edge_hash::{EdgeMap, edge_map};
 
 /// Returns `mesh` with each component's triangles wound like its majority,
 /// and how many triangles were flipped.
 pub fn orient_consistently(mesh: &TriangleMesh) -> (TriangleMesh, usize) {
     let n = mesh.triangles.len();
-    let mut by_edge: HashMap<(u32, u32), Vec<u32>> = HashMap::with_capacity(n * 3 / 2);
+    let mut by_edge: EdgeMap<Vec<u32>> = edge_map(n * 3 / 2);
     for (t, idx) in mesh.triangles.iter().enumerate() {
         for k in 0..3 {
             let (a, b) = (idx[k], idx[(k + 1) % 3]);
