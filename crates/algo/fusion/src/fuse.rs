@@ -139,8 +139,10 @@ pub fn fuse(
     if config.imu_offset_profile_range_s > 0.0
         && config.known_imu_time_offset_ns.is_none()
         && sensors.imu.is_some()
-        && let Some(start) = sensors.calibration.imu_time_offset_ns
     {
+        // Where the correlation found nothing (the IMU is then used
+        // unshifted), search around zero.
+        let start = sensors.calibration.imu_time_offset_ns.unwrap_or(0);
         let t = std::time::Instant::now();
         let correlation = sensors.calibration.imu_time_offset_correlation;
         let (best, evaluations) =

@@ -5,6 +5,11 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+/// mimalloc instead of glibc malloc: the stages free and reallocate hundreds
+/// of megabytes from rayon threads, which glibc's per-thread arenas keep.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 mod cmd;
 mod progress;
 

@@ -62,7 +62,7 @@ pub fn reconstruct(
         load_images: true,
         max_depth_m: config.read.max_depth_m,
     };
-    let rec = timer.run("read", 0, |_| {
+    let mut rec = timer.run("read", 0, |_| {
         f2e_io::read_recording(recording_dir, &options)
     })?;
     if rec.frames.len() < 2 {
@@ -90,6 +90,12 @@ pub fn reconstruct(
     let fused = timer.run("tsdf", rec.frames.len() as u64, |p| {
         fuse(&rec, &poses, &region, config, p)
     })?;
+    // Depth maps and colour images are done with: give their memory back
+    // before the earplug stage (about 2 MB a frame at 640x480).
+    for frame in &mut rec.frames {
+        frame.depth.depth_m = Vec::new();
+        frame.image = None;
+    }
     let ear = timer
         .run("ear model", 0, |_| {
             f2e_surface::ear_model(&fused, &region, &config.ear)
