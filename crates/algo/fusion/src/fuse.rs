@@ -147,7 +147,7 @@ pub fn fuse(
         let correlation = sensors.calibration.imu_time_offset_correlation;
         let (best, evaluations) =
             profile_imu_time_offset(input, &calibration_poses, &edges, config, start);
-        if let Some((offset_ns, _)) = best {
+        if let Some(offset_ns) = best {
             tracing::info!(
                 "IMU time offset by graph cost: {start} -> {offset_ns} ns ({evaluations} solves, {:.2} s)",
                 t.elapsed().as_secs_f64()
@@ -181,16 +181,16 @@ pub fn fuse(
 /// minus frame clock, ns) within `start ± imu_offset_profile_range_s`: a grid
 /// of 9 offsets, then steps at halving spacing and a parabolic vertex. The
 /// graph is registration + IMU only; the camera-IMU rotation and gravity
-/// follow each candidate offset. Returns the best offset with its calibration (None
-/// if no candidate solved) and the number of graph solves.
+/// follow each candidate offset. Returns the best offset (None if no
+/// candidate solved) and the number of graph solves.
 fn profile_imu_time_offset(
     input: &FusionInput<'_>,
     poses: &[Se3],
     edges: &[RegistrationEdge],
     config: &FusionConfig,
     start_ns: i64,
-) -> (Option<(i64, Sensors)>, usize) {
-    let cost_at = |offset_ns: i64| -> Option<(f64, Sensors)> {
+) -> (Option<i64>, usize) {
+    let cost_at = |offset_ns: i64| -> Option<f64> {
         // Registration and IMU only: the arm's clock offset is calibrated
         // against the gyro, so with the arm in the graph a common shift of
         // both clocks blurs the minimum (measured: 8-22 ms off on robot scans
@@ -202,32 +202,32 @@ fn profile_imu_time_offset(
         sensors.imu.as_ref()?;
         let setup = GraphSetup {
             frame_timestamps_ns: input.frame_timestamps_ns.to_vec(),
-            initial_world_from_camera: sensors.initial.clone(),
-            imu: sensors.imu.clone(),
-            robot: sensors.robot.clone(),
-            calibration: sensors.calibration.clone(),
+            initial_world_from_camera: sensors.initial,
+            imu: sensors.imu,
+            robot: sensors.robot,
+            calibration: sensors.calibration,
         };
-        let r = solve_graph(&setup, edges, &trial_config).ok()?;
-        r.report
-            .final_cost
-            .is_finite()
-            .then_some((r.report.final_cost, sensors))
+        let cost = solve_graph(&setup, edges, &trial_config)
+            .ok()?
+            .report
+            .final_cost;
+        cost.is_finite().then_some(cost)
     };
     let mut evaluations = 0usize;
     let range_ns = (config.imu_offset_profile_range_s * 1e9).round() as i64;
     let mut step_ns = (range_ns / 4).max(1_000_000);
-    let mut best: Option<(i64, f64, Sensors)> = None;
+    let mut best: Option<(i64, f64)> = None;
     let mut costs: Vec<(i64, f64)> = Vec::new();
-    let grid: Vec<(i64, Option<(f64, Sensors)>)> = (-4..=4i64)
+    let grid: Vec<(i64, Option<f64>)> = (-4..=4i64)
         .into_par_iter()
         .map(|k| (start_ns + k * step_ns, cost_at(start_ns + k * step_ns)))
         .collect();
     evaluations += grid.len();
     for (d, r) in grid {
-        if let Some((c, s)) = r {
+        if let Some(c) = r {
             costs.push((d, c));
             if best.as_ref().is_none_or(|b| c < b.1) {
-                best = Some((d, c, s));
+                best = Some((d, c));
             }
         }
     }
@@ -241,20 +241,20 @@ fn profile_imu_time_offset(
             .filter(|d| !costs.iter().any(|(x, _)| x == d))
             .collect();
         evaluations += trials.len();
-        let results: Vec<(i64, Option<(f64, Sensors)>)> =
+        let results: Vec<(i64, Option<f64>)> =
             trials.into_par_iter().map(|d| (d, cost_at(d))).collect();
         for (d, r) in results {
-            if let Some((c, s)) = r {
+            if let Some(c) = r {
                 costs.push((d, c));
                 if best.as_ref().is_none_or(|b| c < b.1) {
-                    best = Some((d, c, s));
+                    best = Some((d, c));
                 }
             }
         }
     }
     // The vertex of the parabola through the best offset and its nearest
     // evaluated neighbours on either side.
-    if let Some((centre, c0, _)) = best.as_ref().map(|b| (b.0, b.1, ())) {
+    if let Some((centre, c0)) = best {
         let left = costs
             .iter()
             .filter(|(x, _)| *x < centre)
@@ -273,15 +273,15 @@ fn profile_imu_time_offset(
                 let vertex = centre + shift.round() as i64;
                 evaluations += usize::from(vertex != centre);
                 if vertex != centre
-                    && let Some((c, s)) = cost_at(vertex)
+                    && let Some(c) = cost_at(vertex)
                     && c < c0
                 {
-                    best = Some((vertex, c, s));
+                    best = Some((vertex, c));
                 }
             }
         }
     }
-    (best.map(|(d, _, s)| (d, s)), evaluations)
+    (best.map(|(d, _)| d), evaluations)
 }
 
 /// What the closed-form calibration found.
