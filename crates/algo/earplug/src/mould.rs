@@ -720,8 +720,8 @@ fn lay_flat(
     (a_print, b_print)
 }
 
-/// Undercut column count of `plug` drawn along `d` (coarse columns).
-fn undercut_count(plug: &TriangleMesh, d: &Vec3, spacing_m: f64) -> usize {
+/// The columns of `plug` rotated so that `d` is the local z axis.
+fn columns_along(plug: &TriangleMesh, d: &Vec3, spacing_m: f64) -> Columns {
     let (e1, e2) = orthonormal_pair(d);
     let r = nalgebra::Matrix3::from_rows(&[e1.transpose(), e2.transpose(), d.transpose()]);
     let local = TriangleMesh::new(
@@ -731,6 +731,11 @@ fn undercut_count(plug: &TriangleMesh, d: &Vec3, spacing_m: f64) -> usize {
     let lb = TriangleBvh::geometry_only(&local);
     let (lo, hi) = local.bounds().unwrap_or((Vec3::zeros(), Vec3::zeros()));
     columns(&lb, &lo, &hi, spacing_m)
+}
+
+/// Undercut column count of `plug` drawn along `d` (coarse columns).
+fn undercut_count(plug: &TriangleMesh, d: &Vec3, spacing_m: f64) -> usize {
+    columns_along(plug, d, spacing_m)
         .undercut
         .iter()
         .filter(|&&u| u)
@@ -740,15 +745,7 @@ fn undercut_count(plug: &TriangleMesh, d: &Vec3, spacing_m: f64) -> usize {
 /// The deepest undercut and its area for `plug` drawn along `d` at the
 /// final column spacing.
 fn undercut_fine(plug: &TriangleMesh, d: &Vec3, spacing_m: f64) -> (f64, f64) {
-    let (e1, e2) = orthonormal_pair(d);
-    let r = nalgebra::Matrix3::from_rows(&[e1.transpose(), e2.transpose(), d.transpose()]);
-    let local = TriangleMesh::new(
-        plug.vertices.iter().map(|v| r * v).collect(),
-        plug.triangles.clone(),
-    );
-    let lb = TriangleBvh::geometry_only(&local);
-    let (lo, hi) = local.bounds().unwrap_or((Vec3::zeros(), Vec3::zeros()));
-    let (area, depth) = undercut_stats(&columns(&lb, &lo, &hi, spacing_m));
+    let (area, depth) = undercut_stats(&columns_along(plug, d, spacing_m));
     (depth, area)
 }
 

@@ -260,16 +260,7 @@ impl SdfGrid {
             }
         }
         while let Some(i) = stack.pop() {
-            let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
-            let neighbours = [
-                (x > 0).then(|| i - 1),
-                (x + 1 < nx).then(|| i + 1),
-                (y > 0).then(|| i - nx),
-                (y + 1 < ny).then(|| i + nx),
-                (z > 0).then(|| i - nx * ny),
-                (z + 1 < nz).then(|| i + nx * ny),
-            ];
-            for j in neighbours.into_iter().flatten() {
+            for j in face_neighbours(i, nx, ny, nz).into_iter().flatten() {
                 if !reached[j] && self.values[j] >= 0.0 {
                     reached[j] = true;
                     stack.push(j);
@@ -349,6 +340,20 @@ impl SdfGrid {
             0.0,
         )?)
     }
+}
+
+/// The up to six face neighbours of flat sample index `i` in an
+/// `nx × ny × nz` grid (x fastest), `None` past the grid's faces.
+pub(crate) fn face_neighbours(i: usize, nx: usize, ny: usize, nz: usize) -> [Option<usize>; 6] {
+    let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
+    [
+        (x > 0).then(|| i - 1),
+        (x + 1 < nx).then(|| i + 1),
+        (y > 0).then(|| i - nx),
+        (y + 1 < ny).then(|| i + nx),
+        (z > 0).then(|| i - nx * ny),
+        (z + 1 < nz).then(|| i + nx * ny),
+    ]
 }
 
 #[cfg(test)]

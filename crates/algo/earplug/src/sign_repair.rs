@@ -64,16 +64,10 @@ pub fn repair_signs(
                     positive += 1;
                 }
             }
-            let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
-            let neighbours = [
-                (x > 0).then(|| i - 1),
-                (x + 1 < nx).then(|| i + 1),
-                (y > 0).then(|| i - nx),
-                (y + 1 < ny).then(|| i + nx),
-                (z > 0).then(|| i - nx * ny),
-                (z + 1 < nz).then(|| i + nx * ny),
-            ];
-            for j in neighbours.into_iter().flatten() {
+            for j in crate::sdf_grid::face_neighbours(i, nx, ny, nz)
+                .into_iter()
+                .flatten()
+            {
                 if !label[j] && far(values[j]) {
                     label[j] = true;
                     stack.push(j);

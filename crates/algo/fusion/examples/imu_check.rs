@@ -13,13 +13,9 @@ use f2e_geom::{Se3, Vec3};
 use f2e_imu::{ImuBias, ImuMeasurement, PreintegrationParams, preintegrate_between};
 use f2e_sim::{SimConfig, simulate_in_memory};
 
-fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
+#[path = "common/args.rs"]
+mod args;
+use args::arg;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

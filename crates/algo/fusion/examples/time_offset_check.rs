@@ -13,13 +13,9 @@ use f2e_imu::ImuMeasurement;
 use f2e_sim::{SimConfig, simulate_in_memory};
 use rand::{Rng, SeedableRng};
 
-fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
+#[path = "common/args.rs"]
+mod args;
+use args::arg;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
