@@ -71,6 +71,30 @@ impl NearestNeighbors for KdTree {
         sort_neighbors(out);
     }
 
+    /// Open3D's hybrid search in one bounded traversal (kiddo's `nearest_n`
+    /// with a `within` bound), instead of an unbounded k-NN then a filter:
+    /// the normal fit calls it once per point of every frame.
+    fn knn_within(&self, query: &Vec3, k: usize, radius_m: f64, out: &mut Vec<Neighbor>) {
+        out.clear();
+        let (Some(tree), Some(k)) = (&self.tree, NonZero::new(k.min(self.len))) else {
+            return;
+        };
+        if !(radius_m >= 0.0) {
+            return;
+        }
+        let q = [query.x, query.y, query.z];
+        let found = tree
+            .query(&q)
+            .nearest_n::<SquaredEuclidean<f64>>(k)
+            .within(radius_m * radius_m)
+            .execute();
+        out.extend(found.into_iter().map(|r| Neighbor {
+            index: r.item as usize,
+            distance_sq: r.distance,
+        }));
+        sort_neighbors(out);
+    }
+
     /// The nearest-one query ICP and the registration evaluation call once
     /// per point per iteration: our implicit tree (no allocation, no sort,
     /// ties to the lower index). Non-finite queries, and sets with no finite

@@ -83,6 +83,12 @@ fn kd_tree_and_voxel_map_match_brute_force() {
                     oracle.radius(&q, r, &mut a);
                     index.radius(&q, r, &mut b);
                     assert!(same(&a, &b), "{iname} radius {r} on {name}");
+                    // The voxel map uses the trait's default (k-NN, then a filter).
+                    for k in [1, 5, 30].into_iter().filter(|_| iname == "kd") {
+                        oracle.knn_within(&q, k, r, &mut a);
+                        index.knn_within(&q, k, r, &mut b);
+                        assert!(same(&a, &b), "{iname} knn_within k={k} r={r} on {name}");
+                    }
                 }
                 assert_eq!(
                     oracle.nearest(&q).map(|n| n.distance_sq),
