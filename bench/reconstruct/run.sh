@@ -19,7 +19,7 @@ for ((i = 0; i < n; i++)); do
   rec="$work/$name/recording"
   [ -d "$rec" ] || "$bin" simulate --out "$rec" --capture $kind --seed "$seed" --frames "$frames" >/dev/null
   ours="$work/$name/ours"; theirs="$work/$name/open3d"
-  /usr/bin/time -f "%e %M" -o "$work/$name/ours.time" "$bin" reconstruct "$rec" --out "$ours" >/dev/null 2>"$work/$name/ours.log" || echo "ours failed on $name (see $work/$name/ours.log)"
+  /usr/bin/time -f "%e %M" -o "$work/$name/ours.time" "$bin" reconstruct "$rec" --out "$ours" --no-eval >/dev/null 2>"$work/$name/ours.log" || echo "ours failed on $name (see $work/$name/ours.log)"
   /usr/bin/time -f "%e %M" -o "$work/$name/o3d.time" python "$here/open3d_pipeline.py" "$rec" --out "$theirs" >"$work/$name/o3d.json" 2>"$work/$name/o3d.log" || echo "open3d failed on $name"
   [ -f "$theirs/mesh.ply" ] && cp "$theirs/mesh.ply" "$theirs/ear.ply"
   ours_eval=$("$bin" eval "$rec" "$ours" --json 2>/dev/null || echo '{}')
@@ -34,6 +34,8 @@ def f(x, s=1.0):
     except Exception: return float("nan")
 lines = ["# Benchmark: fit2ear reconstruct vs Open3D 0.20 reference pipeline", "",
          f"Command: `bench/reconstruct/run.sh {n} {frames}` (2 cores; {frames}-frame 640x480 simulated recordings).", "",
+         "Wall time and peak RSS are of the reconstruction alone on both sides (`fit2ear reconstruct --no-eval`, `open3d_pipeline.py`); "
+         "ATE and Chamfer come from one `fit2ear eval` of each output afterwards.", "",
          "| recording | ours wall s | O3D wall s | speed-up | ours RSS MB | O3D RSS MB | ours ATE mm | O3D ATE mm | ours Chamfer mm | O3D Chamfer mm |",
          "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
 for r in rows:

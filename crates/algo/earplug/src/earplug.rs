@@ -92,6 +92,11 @@ pub struct EarplugConfig {
     /// the mould), convex edges are rounded to it; 0 keeps the raw solid. The
     /// opened plug lies inside the raw one, so it fits no tighter.
     pub opening_radius_m: f64,
+    /// The plug is fitted to the ear's main pieces: pieces of the ear model
+    /// with less than this fraction of the largest one's area are left out
+    /// of the canal search and of the skin the plug fits (see
+    /// [`plug_surface`]). Default 0.1.
+    pub min_piece_area_fraction: f64,
 }
 
 impl Default for EarplugConfig {
@@ -110,6 +115,7 @@ impl Default for EarplugConfig {
             tab_radius_m: 1.5e-3,
             voxel_size_m: 0.2e-3,
             opening_radius_m: 0.4e-3,
+            min_piece_area_fraction: 0.1,
         }
     }
 }
@@ -131,6 +137,12 @@ impl EarplugConfig {
         }
         if !(self.tip_radius_ratio > 0.1 && self.tip_radius_ratio <= 1.0) {
             return Err(bad("tip_radius_ratio (0.1..1)", self.tip_radius_ratio));
+        }
+        if !(0.0..=1.0).contains(&self.min_piece_area_fraction) {
+            return Err(bad(
+                "min_piece_area_fraction (0..1)",
+                self.min_piece_area_fraction,
+            ));
         }
         if !(self.voxel_size_m > 0.02e-3 && self.voxel_size_m <= 1e-3) {
             return Err(bad("voxel_size_m (0.02..1 mm)", self.voxel_size_m));
@@ -353,6 +365,18 @@ impl PlugLayout {
             });
         (lo, hi)
     }
+}
+
+/// The part of an ear model the plug is fitted to: its main pieces
+/// (`config.min_piece_area_fraction`). The ear model keeps every real piece
+/// of skin, among them a stretch of deep canal cut off from the concha by a
+/// ring the cameras never saw (about 2 % of the largest piece, 7–17 mm past
+/// the entrance on a benchmark scan). That stretch is beyond the plug's
+/// canal part, and the canal search would start from it as the deepest
+/// point near the ear centre: it is left out.
+pub fn plug_surface(ear: &TriangleMesh, config: &EarplugConfig) -> TriangleMesh {
+    let fraction = config.min_piece_area_fraction;
+    f2e_surface::large_components(ear, |area, _, largest| area >= fraction * largest).0
 }
 
 /// Builds the earplug for `ear` (metres, normals skin to air) at `anatomy`.

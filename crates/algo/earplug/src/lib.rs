@@ -40,7 +40,7 @@ pub mod wall_thickness;
 
 pub use anatomy::{EarAnatomy, EarHint, detect_anatomy};
 pub use bvh::TriangleBvh;
-pub use earplug::{EarplugConfig, EarplugResult, VentBore, build_earplug};
+pub use earplug::{EarplugConfig, EarplugResult, VentBore, build_earplug, plug_surface};
 pub use error::EarplugError;
 pub use f2e_geom::mesh_checks::{MeshReport, check_mesh};
 pub use mould::{MouldConfig, MouldResult, build_mould, build_mould_with_cores};

@@ -17,7 +17,7 @@ pub use taubin::taubin_smooth;
 
 use crate::ear_region::EarRegion;
 use crate::error::SurfaceError;
-use crate::topology::{select_triangles, triangle_components};
+use crate::topology::{large_components, select_triangles};
 use f2e_geom::TriangleMesh;
 
 /// Isolates, cleans, smooths and closes the ear in `mesh` (world frame).
@@ -45,7 +45,10 @@ pub fn ear_model(
         (cropped, None)
     };
     report.card = card;
-    let largest = keep_large_components(&no_card, config.min_component_area_fraction, &mut report);
+    let (largest, removed) = large_components(&no_card, |area, diameter, _| {
+        area >= config.min_component_area_m2 && diameter >= config.min_component_diameter_m
+    });
+    report.components_removed = removed;
     let (despiked, spikes) =
         spikes::remove_spikes(&largest, config.spike_factor, config.spike_passes);
     report.spike_vertices_removed = spikes;
@@ -88,28 +91,6 @@ fn crop_to_ball(mesh: &TriangleMesh, region: &EarRegion, radius_m: f64) -> Trian
         .iter()
         .map(|t| t.iter().all(|&v| inside[v as usize]))
         .collect();
-    select_triangles(mesh, &keep)
-}
-
-/// The components with at least `fraction` of the largest one's area.
-fn keep_large_components(
-    mesh: &TriangleMesh,
-    fraction: f64,
-    report: &mut EarModelReport,
-) -> TriangleMesh {
-    let (labels, count) = triangle_components(mesh);
-    if count <= 1 {
-        return mesh.clone();
-    }
-    let mut area = vec![0.0; count];
-    for (t, &l) in labels.iter().enumerate() {
-        let [a, b, c] = mesh.triangle_vertices(t);
-        area[l as usize] += 0.5 * (b - a).cross(&(c - a)).norm();
-    }
-    let largest = area.iter().cloned().fold(0.0, f64::max);
-    let kept: Vec<bool> = area.iter().map(|&a| a >= fraction * largest).collect();
-    report.components_removed = kept.iter().filter(|&&k| !k).count();
-    let keep: Vec<bool> = labels.iter().map(|&l| kept[l as usize]).collect();
     select_triangles(mesh, &keep)
 }
 

@@ -37,5 +37,6 @@ pub use metrics::{
     surface_metrics, surface_metrics_with, visible_triangles,
 };
 pub use render::{RgbBuffer, render_views};
+pub use topology::large_components;
 pub use triangle_bvh::{ClosestPoint, TriangleBvh};
 pub use tsdf::{TsdfConfig, TsdfDerived, TsdfVolume};

@@ -3,7 +3,7 @@
 //! orientation of marching cubes output).
 
 use crate::fast_hash::IntMap;
-use f2e_geom::TriangleMesh;
+use f2e_geom::{TriangleMesh, Vec3};
 
 fn pack(a: u32, b: u32) -> u64 {
     ((a as u64) << 32) | b as u64
@@ -187,4 +187,38 @@ pub(crate) fn vertex_neighbors(mesh: &TriangleMesh) -> Vec<Vec<u32>> {
         a.dedup();
     }
     adj
+}
+
+/// The connected components that `keep(area_m2, diameter_m, largest_area_m2)`
+/// accepts (area, bounding-box diagonal, and the largest component's area:
+/// MeshLab's "remove isolated pieces" by area or by diameter), and how many
+/// components were dropped.
+pub fn large_components(
+    mesh: &TriangleMesh,
+    keep: impl Fn(f64, f64, f64) -> bool,
+) -> (TriangleMesh, usize) {
+    let (labels, count) = triangle_components(mesh);
+    if count <= 1 {
+        return (mesh.clone(), 0);
+    }
+    let mut area = vec![0.0; count];
+    let mut bounds = vec![(Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)); count];
+    for (t, &l) in labels.iter().enumerate() {
+        let [a, b, c] = mesh.triangle_vertices(t);
+        area[l as usize] += 0.5 * (b - a).cross(&(c - a)).norm();
+        let (lo, hi) = &mut bounds[l as usize];
+        for p in [a, b, c] {
+            *lo = lo.inf(&p);
+            *hi = hi.sup(&p);
+        }
+    }
+    let largest = area.iter().cloned().fold(0.0, f64::max);
+    let kept: Vec<bool> = area
+        .iter()
+        .zip(&bounds)
+        .map(|(&a, (lo, hi))| keep(a, (hi - lo).norm(), largest))
+        .collect();
+    let removed = kept.iter().filter(|&&k| !k).count();
+    let selected: Vec<bool> = labels.iter().map(|&l| kept[l as usize]).collect();
+    (select_triangles(mesh, &selected), removed)
 }

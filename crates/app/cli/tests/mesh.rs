@@ -185,7 +185,7 @@ fn mesh_then_eval_surface_on_a_synthetic_sphere() {
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let m = &value["metrics"];
     let chamfer = m["chamfer_m"].as_f64().unwrap();
-    assert!(chamfer < 0.0002, "chamfer {chamfer} m\n{text}");
+    assert!(chamfer < 0.00015, "chamfer {chamfer} m\n{text}");
     let complete_1mm = m["thresholds"][2]["completeness"].as_f64().unwrap();
     assert!(
         complete_1mm > 0.9,

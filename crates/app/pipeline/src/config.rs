@@ -19,11 +19,24 @@ impl Default for ReadConfig {
 }
 
 /// Which outputs besides the ear model and earplug are written.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OutputConfig {
     /// Also build the two-part casting mould (`mould_a.stl`, `mould_b.stl`, `mould.3mf`).
+    /// Default false.
     pub mould: bool,
+    /// Measure the outputs against `groundtruth/` when the recording has one
+    /// (ATE/RPE, surface metrics, earplug fit; about 2 s). Default true.
+    pub evaluate: bool,
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        Self {
+            mould: false,
+            evaluate: true,
+        }
+    }
 }
 
 /// Every stage's settings.

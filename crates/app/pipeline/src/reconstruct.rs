@@ -110,10 +110,11 @@ pub fn reconstruct(
         // The ear's own shape first: the cameras' mean direction is only a
         // rough outward (about 8° off on the demo), and the plug's faceplate
         // follows the outward it is given. The hint is the fallback.
-        let anatomy = f2e_earplug::detect_anatomy(&ear.mesh, None)
-            .or_else(|_| f2e_earplug::detect_anatomy(&ear.mesh, Some(&hint)))
+        let skin = f2e_earplug::plug_surface(&ear.mesh, &config.earplug);
+        let anatomy = f2e_earplug::detect_anatomy(&skin, None)
+            .or_else(|_| f2e_earplug::detect_anatomy(&skin, Some(&hint)))
             .map_err(|e| PipelineError::stage("earplug", e))?;
-        f2e_earplug::build_earplug(&ear.mesh, &anatomy, &config.earplug)
+        f2e_earplug::build_earplug(&skin, &anatomy, &config.earplug)
             .map_err(|e| PipelineError::stage("earplug", e))
     })?;
 
@@ -191,7 +192,12 @@ pub fn reconstruct(
         Ok(())
     })?;
 
-    let eval = f2e_io::read_groundtruth(recording_dir)?.map(|gt| {
+    let groundtruth = if config.output.evaluate {
+        f2e_io::read_groundtruth(recording_dir)?
+    } else {
+        None
+    };
+    let eval = groundtruth.map(|gt| {
         timer.run("eval", 0, |_| {
             evaluate_outputs(
                 &gt,

@@ -1,7 +1,7 @@
-//! Removing the feature card: the largest plane among the cropped vertices
-//! (RANSAC), accepted as the card only if enough vertices lie on it and most
-//! of them have card colours (black, white or strongly saturated print, while
-//! skin is moderately saturated). Vertices on the plane with card colours,
+//! Removing the feature card: the plane through the most card-coloured
+//! vertices (black, white or strongly saturated print, while skin is
+//! moderately saturated; RANSAC), accepted as the card only if enough of the
+//! cropped vertices lie on it with card colours. Vertices on the plane with card colours,
 //! and on-plane vertices next to them, are removed; skin that crosses the
 //! plane (the ear through the card's hole) stays.
 
@@ -75,14 +75,29 @@ pub(crate) fn remove_card(
     )
 }
 
-/// RANSAC for the dominant plane, then the card test.
+/// The card plane. With vertex colours, RANSAC samples and scores only the
+/// card-coloured vertices, so the card is found even where it is a small part
+/// of the crop (the ear ball holds only a rim of it: 5.6 % of the vertices on
+/// the demo, where a dominant-plane search found a tilted patch of head skin
+/// instead). Without colours, the dominant plane of all vertices.
 fn find_card_plane(mesh: &TriangleMesh, config: &EarModelConfig) -> Option<(Vec3, f64)> {
     let n = mesh.vertices.len();
     if n < 3 {
         return None;
     }
-    let step = n.div_ceil(MAX_SCORED_VERTICES);
-    let scored: Vec<usize> = (0..n).step_by(step).collect();
+    let candidates: Vec<usize> = match &mesh.colors {
+        Some(colors) => (0..n)
+            .filter(|&i| card_colored(&colors[i], config))
+            .collect(),
+        None => (0..n).collect(),
+    };
+    if candidates.len() < 3
+        || (candidates.len() as f64) < config.card_min_vertex_fraction * n as f64
+    {
+        return None;
+    }
+    let step = candidates.len().div_ceil(MAX_SCORED_VERTICES);
+    let scored: Vec<usize> = candidates.iter().copied().step_by(step).collect();
     let tol = config.card_plane_tolerance_m;
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let mut best: Option<(usize, Vec3, f64)> = None;
@@ -100,23 +115,21 @@ fn find_card_plane(mesh: &TriangleMesh, config: &EarModelConfig) -> Option<(Vec3
             best = Some((count, normal, offset));
         }
     }
-    let (count, normal, offset) = best?;
-    if (count as f64) < config.card_min_vertex_fraction * scored.len() as f64 {
+    let (_, normal, offset) = best?;
+    let on_plane = |i: &usize| (normal.dot(&mesh.vertices[*i]) - offset).abs() <= tol;
+    let card_inliers: Vec<usize> = candidates.iter().copied().filter(on_plane).collect();
+    if (card_inliers.len() as f64) < config.card_min_vertex_fraction * n as f64 {
         return None;
     }
-    let inliers: Vec<usize> = (0..n)
-        .filter(|&i| (normal.dot(&mesh.vertices[i]) - offset).abs() <= tol)
-        .collect();
-    if let Some(colors) = &mesh.colors {
-        let card = inliers
-            .iter()
-            .filter(|&&i| card_colored(&colors[i], config))
-            .count();
-        if (card as f64) < config.card_min_color_fraction * inliers.len() as f64 {
+    if mesh.colors.is_some() {
+        // Mostly card colours on the plane: a skin plane with a few
+        // highlights or shadows on it is not the card.
+        let all = (0..n).filter(on_plane).count();
+        if (card_inliers.len() as f64) < config.card_min_color_fraction * all as f64 {
             return None;
         }
     }
-    refine_plane(mesh, &inliers).or(Some((normal, offset)))
+    refine_plane(mesh, &card_inliers).or(Some((normal, offset)))
 }
 
 /// Least-squares plane (PCA) through the inliers.

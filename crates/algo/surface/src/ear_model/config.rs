@@ -15,26 +15,35 @@ pub struct EarModelConfig {
     /// Vertices within this distance of the card plane belong to the card.
     pub card_plane_tolerance_m: f64,
     /// A plane is the card only if at least this fraction of the cropped
-    /// mesh's vertices lie on it.
+    /// mesh's vertices lie on it with card colours (all vertices on it, when
+    /// the mesh has no colours). Default 0.02: the ear ball holds only a rim
+    /// of the card (about 5 % of its vertices on the demo).
     pub card_min_vertex_fraction: f64,
     /// Colour saturations in this range look like skin; the printed card
     /// (black grid, white and strongly coloured cells) falls outside it.
     pub card_skin_saturation_range: [f32; 2],
     /// A plane is the card only if at least this fraction of the vertices on
     /// it have card colours. Without vertex colours the plane test alone
-    /// decides. Default 0.3: the head skin around the card's ear hole lies in
-    /// the card's plane too, so on a well-fused scan only about half of the
-    /// on-plane vertices are card-coloured (50.3 % on the demo; 0.5 missed
-    /// it), while a bare skin plane has almost none.
+    /// decides. Default 0.15: the head skin around the card's ear hole lies in
+    /// the card's plane too, so only a quarter of the on-plane vertices in
+    /// the ear ball may be card-coloured (27 % on the demo), while a bare
+    /// skin plane has almost none.
     pub card_min_color_fraction: f64,
     /// RANSAC iterations of the card-plane search.
     pub card_ransac_iterations: usize,
     /// Seed of the card-plane RANSAC.
     pub seed: u64,
-    /// Connected components with less than this fraction of the largest
-    /// one's area are dropped (the crop can split the ear into a few real
-    /// pieces; debris is much smaller).
-    pub min_component_area_fraction: f64,
+    /// Connected components with less area than this are dropped as debris.
+    /// Default 10 mm²: debris is at most a few mm² (2.5 mm² the largest on
+    /// the benchmark scans), while the ear comes in a few real pieces, the
+    /// smallest a stretch of canal cut off from the concha by a ring the
+    /// cameras could not see (55–76 mm²). A fraction of the largest piece is
+    /// no measure: that depends on how much head the crop ball holds, and
+    /// 10 % of it threw the canal away (Chamfer 0.2 instead of 0.07 mm).
+    pub min_component_area_m2: f64,
+    /// Connected components whose bounding-box diagonal is shorter than this
+    /// are dropped too: debris is small in every direction. Default 4 mm.
+    pub min_component_diameter_m: f64,
     /// A vertex is a spike if it is farther than this many mean neighbour
     /// edge lengths from the centroid of its neighbours.
     pub spike_factor: f64,
@@ -56,12 +65,13 @@ impl Default for EarModelConfig {
             crop_radius_m: None,
             remove_card: true,
             card_plane_tolerance_m: 0.0015,
-            card_min_vertex_fraction: 0.08,
+            card_min_vertex_fraction: 0.02,
             card_skin_saturation_range: [0.2, 0.7],
-            card_min_color_fraction: 0.3,
+            card_min_color_fraction: 0.15,
             card_ransac_iterations: 300,
             seed: 0,
-            min_component_area_fraction: 0.1,
+            min_component_area_m2: 10e-6,
+            min_component_diameter_m: 4e-3,
             spike_factor: 2.5,
             spike_passes: 2,
             taubin_iterations: 5,
@@ -98,10 +108,10 @@ impl EarModelConfig {
                 self.taubin_lambda, self.taubin_mu
             ));
         }
-        if !(0.0..=1.0).contains(&self.min_component_area_fraction) {
+        if !(self.min_component_area_m2 >= 0.0 && self.min_component_diameter_m >= 0.0) {
             return bad(format!(
-                "min_component_area_fraction must be in [0, 1], got {}",
-                self.min_component_area_fraction
+                "min_component_area_m2 and min_component_diameter_m must be non-negative, got {} and {}",
+                self.min_component_area_m2, self.min_component_diameter_m
             ));
         }
         if !(self.spike_factor > 0.0 && self.max_hole_perimeter_m >= 0.0) {
@@ -133,7 +143,7 @@ pub struct EarModelReport {
     pub cropped_triangles: usize,
     /// The card, if one was found.
     pub card: Option<CardPlane>,
-    /// Connected components dropped (those much smaller than the largest).
+    /// Connected components dropped as debris.
     pub components_removed: usize,
     /// Spike vertices removed.
     pub spike_vertices_removed: usize,

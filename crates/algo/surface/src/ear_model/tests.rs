@@ -28,6 +28,33 @@ fn append(a: &mut TriangleMesh, b: &TriangleMesh, color: [f32; 3]) {
         .extend(std::iter::repeat_n(color, b.vertices.len()));
 }
 
+/// An open tube along z (a canal seen from inside): radius, z range, step.
+fn tube(center: Vec3, radius: f64, length: f64, step: f64) -> TriangleMesh {
+    let around = ((std::f64::consts::TAU * radius) / step).ceil() as usize;
+    let along = (length / step).ceil() as usize + 1;
+    let mut v = Vec::new();
+    let mut t = Vec::new();
+    for j in 0..along {
+        for i in 0..around {
+            let a = std::f64::consts::TAU * i as f64 / around as f64;
+            let z = length * j as f64 / (along - 1) as f64;
+            v.push(center + Vec3::new(radius * a.cos(), radius * a.sin(), -z));
+        }
+    }
+    for j in 0..along - 1 {
+        for i in 0..around {
+            let (a, b) = (
+                (j * around + i) as u32,
+                (j * around + (i + 1) % around) as u32,
+            );
+            let (c, d) = (a + around as u32, b + around as u32);
+            t.push([a, b, d]);
+            t.push([a, d, c]);
+        }
+    }
+    TriangleMesh::new(v, t)
+}
+
 fn plane_grid(z: f64, half: f64, step: f64) -> TriangleMesh {
     let n = (2.0 * half / step) as usize + 1;
     let mut v = Vec::new();
@@ -86,9 +113,17 @@ fn isolates_cleans_and_keeps_the_size_of_the_ear() {
         &plane_grid(-0.005, 0.02, 0.0007),
         [0.9, 0.9, 0.88],
     );
+    // Debris: a blob small in every direction.
     append(
         &mut scene,
-        &sphere(0.0015, Vec3::new(0.016, 0.0, 0.0), 0.0005),
+        &sphere(0.0008, Vec3::new(0.016, 0.0, 0.0), 0.0003),
+        [0.8, 0.5, 0.4],
+    );
+    // A real piece cut off from the rest: a canal-like tube 6 mm below the
+    // cap, a few per cent of its area.
+    append(
+        &mut scene,
+        &tube(Vec3::new(0.0, 0.0, -0.008), 0.0015, 0.006, 0.0005),
         [0.8, 0.5, 0.4],
     );
     // A far-away background the crop must remove.
@@ -105,19 +140,27 @@ fn isolates_cleans_and_keeps_the_size_of_the_ear() {
     assert!(r.spike_vertices_removed >= 1, "{r:?}");
     assert!(r.holes_filled >= 1, "{r:?}");
     let m = &result.mesh;
-    assert!(m.vertices.iter().all(|p| p.z > -0.0035), "card left over");
+    assert!(
+        m.vertices.iter().all(|p| p.z > -0.0035 || p.z < -0.0075),
+        "card left over"
+    );
+    assert!(
+        m.vertices.iter().filter(|p| p.z < -0.008).count() > 100,
+        "the tube was dropped"
+    );
     assert!(
         m.vertices
             .iter()
             .all(|p| (p - Vec3::new(0.016, 0.0, 0.0)).norm() > 0.002),
         "blob left over"
     );
+    let cap: Vec<&Vec3> = m.vertices.iter().filter(|p| p.z > -0.0035).collect();
     assert!(
-        m.vertices.iter().all(|p| p.norm() < radius + 0.0005),
+        cap.iter().all(|p| p.norm() < radius + 0.0005),
         "spike left over"
     );
     // Taubin keeps the radius (a plain Laplacian would shrink it).
-    let mean_r = m.vertices.iter().map(|p| p.norm()).sum::<f64>() / m.vertices.len() as f64;
+    let mean_r = cap.iter().map(|p| p.norm()).sum::<f64>() / cap.len() as f64;
     assert!((mean_r - radius).abs() < 0.00005, "mean radius {mean_r}");
     let report = edge_report(m);
     assert_eq!(

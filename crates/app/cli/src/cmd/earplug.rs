@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use f2e_earplug::{EarHint, EarplugConfig, build_earplug, detect_anatomy};
+use f2e_earplug::{EarHint, EarplugConfig, build_earplug, detect_anatomy, plug_surface};
 use f2e_geom::Vec3;
 
 /// Arguments of `fit2ear earplug`.
@@ -95,6 +95,7 @@ pub fn run(args: EarplugArgs) -> anyhow::Result<()> {
     };
     let ear = f2e_io::read_ply_mesh(&args.ear)
         .with_context(|| format!("reading the ear model {}", args.ear.display()))?;
+    let ear = plug_surface(&ear, &config);
     let anatomy = detect_anatomy(&ear, hint.as_ref())
         .with_context(|| format!("finding the canal and concha in {}", args.ear.display()))?;
     let plug = build_earplug(&ear, &anatomy, &config).context("building the earplug")?;

@@ -17,6 +17,9 @@ pub struct ReconstructArgs {
     /// Also build the two-part casting mould.
     #[arg(long)]
     pub mould: bool,
+    /// Skip the evaluation against `groundtruth/` (sets `output.evaluate = false`).
+    #[arg(long)]
+    pub no_eval: bool,
 }
 
 /// Loads `--config` over the defaults.
@@ -36,6 +39,7 @@ pub fn load_config(path: Option<&Path>) -> anyhow::Result<f2e_pipeline::Config> 
 pub fn run(args: ReconstructArgs) -> anyhow::Result<()> {
     let mut config = load_config(args.config.as_deref())?;
     config.output.mould |= args.mould;
+    config.output.evaluate &= !args.no_eval;
     let progress = crate::progress::TerminalProgress::new("");
     let summary = f2e_pipeline::reconstruct(&args.recording, &args.out, &config, &progress)
         .with_context(|| format!("reconstructing {}", args.recording.display()))?;

@@ -79,7 +79,7 @@ impl NearestNeighbors for KdTree {
         let (Some(tree), Some(k)) = (&self.tree, NonZero::new(k.min(self.len))) else {
             return;
         };
-        if !(radius_m >= 0.0) {
+        if radius_m.is_nan() || radius_m < 0.0 {
             return;
         }
         let q = [query.x, query.y, query.z];

@@ -1,0 +1,164 @@
+//! The main job end to end against the simulator's ground truth: a short
+//! robot scan with the feature card, `fit2ear reconstruct`, then the same
+//! depth frames meshed at the true poses (`fit2ear mesh`), and a broken
+//! recording that must fail cleanly without leaving an output folder.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(name: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!(
+            "f2e_reconstruct_test_{name}_{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Self(dir)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn fit2ear(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fit2ear"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str]) -> Output {
+    let out = fit2ear(args);
+    assert!(
+        out.status.success(),
+        "fit2ear {args:?} failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn surface_metric(eval: &serde_json::Value, key: &str) -> f64 {
+    eval["surface"][key].as_f64().unwrap()
+}
+
+fn completeness_at_half_mm(eval: &serde_json::Value) -> f64 {
+    let t = eval["surface"]["thresholds"].as_array().unwrap();
+    t.iter()
+        .find(|r| (r["threshold_m"].as_f64().unwrap() - 0.0005).abs() < 1e-9)
+        .unwrap()["completeness"]
+        .as_f64()
+        .unwrap()
+}
+
+#[test]
+fn robot_scan_with_card_reconstructs_close_to_the_truth() {
+    let tmp = Scratch::new("robot");
+    let rec = tmp.0.join("rec");
+    let (rec_s, out) = (rec.to_str().unwrap(), tmp.0.join("out"));
+    ok(&[
+        "simulate", "--out", rec_s, "--card", "--frames", "40", "--seed", "7",
+    ]);
+    ok(&["reconstruct", rec_s, "--out", out.to_str().unwrap()]);
+    for f in [
+        "trajectory.tum",
+        "calibration.json",
+        "ear.ply",
+        "ear.stl",
+        "earplug.stl",
+        "earplug.3mf",
+        "config.toml",
+        "summary.json",
+        "report.html",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let summary = json(&out.join("summary.json"));
+    let eval = &summary["eval"];
+    let ate = eval["trajectory"]["ate_m"]["rmse"].as_f64().unwrap();
+    // Measured 0.26 mm ATE, 0.22 mm Chamfer, 92.9 % at 0.5 mm.
+    assert!(ate < 0.5e-3, "ATE {ate} m");
+    let chamfer = surface_metric(eval, "chamfer_m");
+    assert!(chamfer < 0.3e-3, "Chamfer {chamfer} m");
+    let complete = completeness_at_half_mm(eval);
+    assert!(complete > 0.9, "completeness at 0.5 mm {complete}");
+    let checks = &summary["earplug"]["checks"];
+    for key in ["watertight", "edge_manifold", "consistently_oriented"] {
+        assert_eq!(checks[key], serde_json::json!(true), "{key}: {checks}");
+    }
+    assert_eq!(
+        checks["self_intersections"],
+        serde_json::json!(0),
+        "{checks}"
+    );
+    let volume = summary["earplug"]["volume_mm3"].as_f64().unwrap();
+    assert!(
+        (1000.0..6000.0).contains(&volume),
+        "plug volume {volume} mm³"
+    );
+
+    // The surface stage alone, at the true poses: the target
+    // (Chamfer at most 0.15 mm, completeness at 0.5 mm at least 0.9 of what
+    // the sweep saw). Measured 0.140 mm and 93.0 %.
+    let meshed = tmp.0.join("meshed");
+    let truth = rec.join("groundtruth/trajectory.tum");
+    ok(&[
+        "mesh",
+        rec_s,
+        "--trajectory",
+        truth.to_str().unwrap(),
+        "--out",
+        meshed.to_str().unwrap(),
+    ]);
+    std::fs::copy(&truth, meshed.join("trajectory.tum")).unwrap();
+    let printed = ok(&["eval", rec_s, meshed.to_str().unwrap(), "--json"]);
+    let eval: serde_json::Value = serde_json::from_slice(&printed.stdout).unwrap();
+    let chamfer = surface_metric(&eval, "chamfer_m");
+    assert!(chamfer < 0.15e-3, "true-pose Chamfer {chamfer} m");
+    let complete = completeness_at_half_mm(&eval);
+    assert!(
+        complete > 0.9,
+        "true-pose completeness at 0.5 mm {complete}"
+    );
+}
+
+#[test]
+fn a_broken_recording_fails_with_one_clear_line_and_writes_nothing() {
+    let tmp = Scratch::new("broken");
+    let rec = tmp.0.join("rec");
+    let rec_s = rec.to_str().unwrap();
+    ok(&["simulate", "--out", rec_s, "--frames", "4", "--seed", "3"]);
+    // Truncate one depth map.
+    let depth = rec.join("depth_2.data");
+    let bytes = std::fs::read(&depth).unwrap();
+    std::fs::write(&depth, &bytes[..bytes.len() / 3]).unwrap();
+    let out = tmp.0.join("out");
+    let run = fit2ear(&["reconstruct", rec_s, "--out", out.to_str().unwrap()]);
+    assert!(!run.status.success());
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    let lines: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.to_lowercase().contains("error"))
+        .collect();
+    assert_eq!(lines.len(), 1, "expected one error line:\n{stderr}");
+    assert!(lines[0].contains("depth_2"), "{stderr}");
+    assert!(!out.exists(), "the output folder was created");
+    let leftovers: Vec<_> = std::fs::read_dir(&tmp.0)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n != "rec")
+        .collect();
+    assert!(leftovers.is_empty(), "staging left behind: {leftovers:?}");
+}
