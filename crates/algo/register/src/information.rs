@@ -67,7 +67,7 @@ pub(crate) fn inlier_pairs(
             let mut sum_sq = 0.0;
             for p in chunk {
                 let pa = rotation * p + t;
-                if let Some(nb) = target_index.nearest(&pa)
+                if let Some(nb) = target_index.nearest_within(&pa, max_correspondence_distance_m)
                     && nb.distance_sq <= max_sq
                     && let Some(n) = normals.get(nb.index)
                 {

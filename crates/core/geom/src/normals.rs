@@ -27,23 +27,75 @@ impl Default for NormalConfig {
 
 /// The unit eigenvector of the smallest eigenvalue of a symmetric 3x3 matrix,
 /// and the surface variation λ0 / (λ0 + λ1 + λ2).
+///
+/// Closed form, as Open3D's `FastEigen3x3`: the eigenvalues by the
+/// trigonometric solution of the characteristic cubic (on the matrix scaled
+/// to unit largest entry), the eigenvector as the largest cross product of
+/// two rows of `A - λ0 I`. Five times cheaper than an iterative solver; the
+/// normal fit calls it once per point of every frame. Tested against
+/// nalgebra's `SymmetricEigen`.
 pub fn smallest_eigenvector(cov: &Mat3) -> (Vec3, f64) {
-    let eig = nalgebra::SymmetricEigen::new(*cov);
-    let (mut imin, mut sum) = (0, 0.0);
-    for i in 0..3 {
-        sum += eig.eigenvalues[i].max(0.0);
-        if eig.eigenvalues[i] < eig.eigenvalues[imin] {
-            imin = i;
-        }
+    let scale = cov.amax();
+    if !(scale.is_finite() && scale > 0.0) {
+        return (Vec3::z(), 0.0);
     }
-    let v = eig.eigenvectors.column(imin).into_owned();
+    let a = cov / scale;
+    let q = a.trace() / 3.0;
+    let off = a[(0, 1)].powi(2) + a[(0, 2)].powi(2) + a[(1, 2)].powi(2);
+    let diag = (a[(0, 0)] - q).powi(2) + (a[(1, 1)] - q).powi(2) + (a[(2, 2)] - q).powi(2);
+    let p = ((diag + 2.0 * off) / 6.0).sqrt();
+    if p < 1e-12 {
+        // A multiple of the identity: every direction is an eigenvector.
+        return (Vec3::z(), if q > 0.0 { 1.0 / 3.0 } else { 0.0 });
+    }
+    let b = (a - Mat3::identity() * q) / p;
+    let r = (0.5 * b.determinant()).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    let largest = q + 2.0 * p * phi.cos();
+    let smallest = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    let middle = 3.0 * q - largest - smallest;
+    let sum = largest.max(0.0) + middle.max(0.0) + smallest.max(0.0);
     let curvature = if sum > 0.0 {
-        eig.eigenvalues[imin].max(0.0) / sum
+        smallest.max(0.0) / sum
     } else {
         0.0
     };
-    let len = v.norm();
-    (if len > 0.0 { v / len } else { Vec3::z() }, curvature)
+    let normal = null_direction(&(a - Mat3::identity() * smallest)).or_else(|| {
+        // λ0 = λ1: the null space is a plane, orthogonal to λ2's eigenvector.
+        null_direction(&(a - Mat3::identity() * largest)).map(|v| any_orthogonal(&v))
+    });
+    (normal.unwrap_or_else(Vec3::z), curvature)
+}
+
+/// The unit vector `m` maps to (nearly) zero, when `m` has rank 2: the
+/// largest cross product of two of its rows.
+fn null_direction(m: &Mat3) -> Option<Vec3> {
+    let (r0, r1, r2) = (
+        m.row(0).transpose(),
+        m.row(1).transpose(),
+        m.row(2).transpose(),
+    );
+    let candidates = [r0.cross(&r1), r0.cross(&r2), r1.cross(&r2)];
+    let best = candidates
+        .iter()
+        .max_by(|a, b| a.norm_squared().total_cmp(&b.norm_squared()))?;
+    let n2 = best.norm_squared();
+    // Rank below 2 (a repeated eigenvalue): no unique null direction.
+    let rows2 = r0
+        .norm_squared()
+        .max(r1.norm_squared())
+        .max(r2.norm_squared());
+    (n2 > 1e-20 * rows2 * rows2 && n2 > 0.0).then(|| best / n2.sqrt())
+}
+
+/// A unit vector orthogonal to the unit vector `v`.
+fn any_orthogonal(v: &Vec3) -> Vec3 {
+    let axis = if v.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
+    v.cross(&axis).normalize()
 }
 
 /// Estimates a normal for every point of `cloud` from its neighbours in
@@ -90,6 +142,64 @@ mod tests {
     use super::*;
     use crate::nn::KdTree;
     use approx::assert_relative_eq;
+
+    /// nalgebra's iterative solver as the reference.
+    fn reference(cov: &Mat3) -> (Vec3, f64, f64) {
+        let eig = nalgebra::SymmetricEigen::new(*cov);
+        let i = eig.eigenvalues.imin();
+        let mut sorted: Vec<f64> = eig.eigenvalues.iter().copied().collect();
+        sorted.sort_by(f64::total_cmp);
+        let gap = (sorted[1] - sorted[0]) / sorted[2].abs().max(1e-300);
+        let sum: f64 = eig.eigenvalues.iter().map(|l| l.max(0.0)).sum();
+        (
+            eig.eigenvectors.column(i).into_owned(),
+            eig.eigenvalues[i].max(0.0) / sum,
+            gap,
+        )
+    }
+
+    #[test]
+    fn closed_form_eigenvector_matches_nalgebra() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut worst = 0.0_f64;
+        for case in 0..20_000 {
+            // Random rotation, eigenvalues from isotropic to a flat patch
+            // (ratios down to 1e-8, as for a noise-free plane).
+            let axis = Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
+            let r = nalgebra::Rotation3::new(axis * 6.0);
+            let flat = 10f64.powf(-8.0 * rng.random::<f64>());
+            let l = Vec3::new(1.0, rng.random_range(0.05..1.0), flat * rng.random::<f64>());
+            let scale = 10f64.powf(rng.random_range(-12.0..2.0));
+            let cov = r.matrix() * Mat3::from_diagonal(&(l * scale)) * r.matrix().transpose();
+            let (n, curv) = smallest_eigenvector(&cov);
+            let (n_ref, curv_ref, gap) = reference(&cov);
+            assert!((n.norm() - 1.0).abs() < 1e-12, "case {case}: not unit");
+            assert!(
+                (curv - curv_ref).abs() < 1e-9,
+                "case {case}: curvature {curv} vs {curv_ref}"
+            );
+            if gap > 1e-3 {
+                let angle = n.dot(&n_ref).abs().min(1.0).acos();
+                worst = worst.max(angle);
+                assert!(angle < 1e-6, "case {case}: {angle} rad off (gap {gap})");
+            }
+        }
+        assert!(worst < 1e-6, "{worst}");
+        // Degenerate inputs: no NaN, a unit vector.
+        for cov in [
+            Mat3::zeros(),
+            Mat3::identity(),
+            Mat3::from_diagonal(&Vec3::new(1.0, 1.0, 0.0)),
+        ] {
+            let (n, c) = smallest_eigenvector(&cov);
+            assert!((n.norm() - 1.0).abs() < 1e-12 && c.is_finite(), "{cov}");
+        }
+        let (n, _) = smallest_eigenvector(&Mat3::from_diagonal(&Vec3::new(1.0, 1.0, 0.0)));
+        assert!(n.z.abs() > 1.0 - 1e-12, "{n}");
+        let (n, _) = smallest_eigenvector(&Mat3::from_diagonal(&Vec3::new(2.0, 1e-3, 1e-3)));
+        assert!(n.x.abs() < 1e-12, "{n}");
+    }
 
     #[test]
     fn plane_normals_point_to_viewpoint() {

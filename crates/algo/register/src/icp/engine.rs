@@ -198,7 +198,8 @@ fn build_system(
             let mut pairs = Vec::with_capacity(chunk.len());
             for (k, p) in chunk.iter().enumerate() {
                 let pa = rotation * p + t;
-                if let Some(nb) = target_index.nearest(&pa)
+                if let Some(nb) =
+                    target_index.nearest_within(&pa, config.max_correspondence_distance_m)
                     && nb.distance_sq <= max_sq
                 {
                     system.inliers += 1;

@@ -117,6 +117,17 @@ impl NearestNeighbors for KdTree {
         })
     }
 
+    /// The bounded nearest-one query (see `nearest`): the bound prunes the
+    /// search, the result is the unbounded query's when it is within range.
+    fn nearest_within(&self, query: &Vec3, max_dist_m: f64) -> Option<Neighbor> {
+        let q = [query.x, query.y, query.z];
+        let max_sq = max_dist_m * max_dist_m;
+        if q.iter().all(|x| x.is_finite()) && self.nearest_one.has_points() {
+            return self.nearest_one.nearest_within_sq(&q, max_sq);
+        }
+        self.nearest(query).filter(|n| n.distance_sq <= max_sq)
+    }
+
     fn radius(&self, query: &Vec3, radius_m: f64, out: &mut Vec<Neighbor>) {
         out.clear();
         let Some(tree) = &self.tree else { return };

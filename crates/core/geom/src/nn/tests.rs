@@ -94,6 +94,18 @@ fn kd_tree_and_voxel_map_match_brute_force() {
                     oracle.nearest(&q).map(|n| n.distance_sq),
                     index.nearest(&q).map(|n| n.distance_sq)
                 );
+                // The bounded query, including a bound exactly at the
+                // nearest distance (inclusive).
+                let exact = oracle.nearest(&q).map_or(0.0, |n| n.distance_sq.sqrt());
+                let bounds = [0.0, 0.01, 0.3, 1.5, exact, f64::INFINITY];
+                for r in bounds.into_iter().filter(|_| iname == "kd") {
+                    let (a, b) = (oracle.nearest_within(&q, r), index.nearest_within(&q, r));
+                    assert_eq!(
+                        a.map(|n| n.distance_sq),
+                        b.map(|n| n.distance_sq),
+                        "{iname} nearest_within {r} on {name} at {q:?}"
+                    );
+                }
             }
         }
     }

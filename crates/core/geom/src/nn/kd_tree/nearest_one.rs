@@ -51,16 +51,31 @@ impl NearestOneTree {
 
     /// The nearest finite point to `query` (finite), if any.
     pub(super) fn nearest(&self, query: &[f64; 3]) -> Option<Neighbor> {
-        if self.points.is_empty() {
+        self.nearest_within_sq(query, f64::INFINITY)
+    }
+
+    /// The nearest finite point to `query` (finite) at squared distance at
+    /// most `max_sq`, if any. The bound prunes from the first node on: ICP
+    /// asks with its correspondence distance, and a source point with no
+    /// target point that close costs a few nodes instead of a full descent
+    /// and backtrack.
+    pub(super) fn nearest_within_sq(&self, query: &[f64; 3], max_sq: f64) -> Option<Neighbor> {
+        if self.points.is_empty() || max_sq.is_nan() || max_sq < 0.0 {
             return None;
         }
-        let mut best = (f64::INFINITY, u32::MAX);
+        // Index u32::MAX loses every tie, so a point at exactly `max_sq` wins.
+        let mut best = (max_sq, u32::MAX);
         let mut offsets = [0.0; 3];
         self.search(0, 0, self.points.len(), query, 0.0, &mut offsets, &mut best);
         (best.1 != u32::MAX).then_some(Neighbor {
             index: best.1 as usize,
             distance_sq: best.0,
         })
+    }
+
+    /// Whether any finite point is indexed.
+    pub(super) fn has_points(&self) -> bool {
+        !self.points.is_empty()
     }
 
     /// Visits `node` (points `lo..hi`), whose cell is at squared distance
