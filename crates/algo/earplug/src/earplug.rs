@@ -31,7 +31,7 @@ use crate::primitives::{capped_cylinder, capsule, half_space, segment_distance};
 use crate::sdf_grid::SdfGrid;
 use crate::sign_repair::repair_signs;
 use crate::timing::timed;
-use crate::wall_thickness::wall_thickness_split;
+use crate::wall_thickness::{WallThickness, wall_thickness_split};
 
 /// The skin triangles kept are those near the plug's bounds grown by this
 /// many voxels (more than the grid's padding plus its rounding).
@@ -385,6 +385,15 @@ pub fn build_earplug(
     anatomy: &EarAnatomy,
     config: &EarplugConfig,
 ) -> Result<EarplugResult, EarplugError> {
+    timed("earplug", || build(ear, anatomy, config))
+}
+
+/// [`build_earplug`], untimed.
+fn build(
+    ear: &TriangleMesh,
+    anatomy: &EarAnatomy,
+    config: &EarplugConfig,
+) -> Result<EarplugResult, EarplugError> {
     config.validate()?;
     ear.validate()
         .map_err(|e| EarplugError::InvalidMesh(e.to_string()))?;
@@ -505,10 +514,7 @@ pub fn build_earplug(
     if config.opening_radius_m > 0.0 {
         // Intersected with the raw field: where the opening changes nothing
         // the raw surface stays (no second resampling of the skin contact).
-        let raw = timed("raw extract", || grid.extract())?;
-        let opened = timed("opening", || {
-            opened_field(&raw, config.opening_radius_m, &grid)
-        })?;
+        let opened = timed("opening", || opened_field(&grid, config.opening_radius_m))?;
         // The opened field's own resampling drift (a fraction of a voxel)
         // must not pull the contact surface in.
         let slack = (OPENING_SLACK_VOXELS * voxel) as f32;
@@ -517,25 +523,18 @@ pub fn build_earplug(
         }
     }
     let mut mesh = timed("final extract", || grid.extract())?;
-    let checks = timed("checks", || check_mesh(&mesh));
+    mesh.compute_vertex_normals();
+    // The checks and the measurements do not depend on each other: side by side.
+    let (checks, (skin_contact, fit_errors, (rim, walls))) = rayon::join(
+        || timed("checks", || check_mesh(&mesh)),
+        || measure(&mesh, &layout, &skin_sd, config),
+    );
     if !checks.is_solid() {
         return Err(EarplugError::ChecksFailed {
             what: "earplug".into(),
             failures: checks.failures(),
         });
     }
-    mesh.compute_vertex_normals();
-    let skin_contact = timed("skin contact", || {
-        classify_skin_contact(&mesh, &layout, &skin_sd, config.voxel_size_m)
-    });
-    let fit_errors: Vec<f64> = timed("fit errors", || {
-        mesh.vertices
-            .par_iter()
-            .zip(&skin_contact)
-            .filter(|(_, c)| **c)
-            .map(|(v, _)| skin_sd(v) + config.fit_allowance_m)
-            .collect()
-    });
     let skin_fit_rms_m = if fit_errors.is_empty() {
         0.0
     } else {
@@ -548,19 +547,6 @@ pub fn build_earplug(
         .iter()
         .map(|v| (v - anatomy.canal_entrance).dot(&anatomy.canal_axis))
         .fold(0.0f64, f64::max);
-    // The faceplate meets the skin at a grazing angle along its rim: a feather
-    // edge, measured separately from the walls.
-    let near_rim: Vec<bool> = mesh
-        .vertices
-        .iter()
-        .map(|v| {
-            let h = (v - layout.face_point).dot(&layout.outward);
-            let tab = layout.shape_terms(v).1;
-            h.abs() < FACEPLATE_RIM_BAND_M && tab > config.voxel_size_m
-        })
-        .collect();
-    let min_hit = 0.5 * config.voxel_size_m;
-    let (rim, walls) = timed("walls", || wall_thickness_split(&mesh, min_hit, &near_rim));
     let min_wall_thickness_m = walls.min_m;
     let faceplate_edge_min_thickness_m = rim.min_m;
     Ok(EarplugResult {
@@ -580,6 +566,43 @@ pub fn build_earplug(
         checks,
         mesh,
     })
+}
+
+/// What is measured on the finished plug (with vertex normals): the skin
+/// contact per vertex, the contact vertices' fit errors (signed distance
+/// to the skin plus the allowance), and the wall thickness at the
+/// faceplate rim and elsewhere.
+fn measure(
+    mesh: &TriangleMesh,
+    layout: &PlugLayout,
+    skin_sd: &(impl Fn(&Vec3) -> f64 + Sync),
+    config: &EarplugConfig,
+) -> (Vec<bool>, Vec<f64>, (WallThickness, WallThickness)) {
+    let skin_contact = timed("skin contact", || {
+        classify_skin_contact(mesh, layout, skin_sd, config.voxel_size_m)
+    });
+    let fit_errors: Vec<f64> = timed("fit errors", || {
+        mesh.vertices
+            .par_iter()
+            .zip(&skin_contact)
+            .filter(|(_, c)| **c)
+            .map(|(v, _)| skin_sd(v) + config.fit_allowance_m)
+            .collect()
+    });
+    // The faceplate meets the skin at a grazing angle along its rim: a feather
+    // edge, measured separately from the walls.
+    let near_rim: Vec<bool> = mesh
+        .vertices
+        .par_iter()
+        .map(|v| {
+            let h = (v - layout.face_point).dot(&layout.outward);
+            let tab = layout.shape_terms(v).1;
+            h.abs() < FACEPLATE_RIM_BAND_M && tab > config.voxel_size_m
+        })
+        .collect();
+    let min_hit = 0.5 * config.voxel_size_m;
+    let walls = timed("walls", || wall_thickness_split(mesh, min_hit, &near_rim));
+    (skin_contact, fit_errors, walls)
 }
 
 /// Signed distance to the skin from its closest point `hit`, counting a point as tissue

@@ -13,6 +13,8 @@
 //! | [`mould_core`] | [`MouldCore`]: straight core pins that form the vent bore in the cast |
 //! | [`opening`] | [`opening::open_solid`]: morphological opening (fins and feather edges thinner than a ball go) |
 //! | [`bvh`] | [`TriangleBvh`]: closest point, pseudonormal signed distance and ray hits on a triangle mesh |
+//! | `cell_distance` | banded distance to a marching-cubes surface on its own grid (closest-triangle propagation) |
+//! | `closest_triangles` | closest triangles carried outward from seed samples over a grid |
 //! | [`closest_point_triangle`] | closest point on one triangle and its feature |
 //! | [`sdf_grid`] | [`SdfGrid`]: dense sampling, connected-component selection, marching-cubes extraction |
 //! | [`sign_repair`] | [`sign_repair::repair_signs`]: majority signs over the far-from-surface components of a distance grid |
@@ -24,7 +26,9 @@
 
 pub mod anatomy;
 pub mod bvh;
+mod cell_distance;
 pub mod closest_point_triangle;
+mod closest_triangles;
 pub mod earplug;
 mod edge_hash;
 pub mod error;
