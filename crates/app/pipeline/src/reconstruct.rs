@@ -13,6 +13,9 @@ use std::path::{Path, PathBuf};
 /// Radius around the point the cameras look at that holds the ear, metres.
 pub const EAR_CROP_RADIUS_M: f64 = 0.035;
 
+/// Below this volume a plug gets a warning (1000 mm³; real ones are 1.5–5 cm³).
+const MIN_PLAUSIBLE_PLUG_VOLUME_M3: f64 = 1e-6;
+
 /// The TSDF fuses a ball this much larger than the ear region, m, so that the
 /// ear model's crop never meets the edge of the fused surface.
 pub const TSDF_REGION_MARGIN_M: f64 = 0.01;
@@ -101,25 +104,84 @@ pub fn reconstruct(
             f2e_surface::ear_model(&fused, &region, &config.ear)
         })
         .map_err(|e| PipelineError::stage("ear model", e))?;
-
+    let hint = f2e_earplug::EarHint {
+        ear_center: region.center_in_world,
+        outward: region.outward_in_world,
+    };
     let plug = timer.run("earplug", 0, |_| -> Result<_, PipelineError> {
-        let hint = f2e_earplug::EarHint {
-            ear_center: region.center_in_world,
-            outward: region.outward_in_world,
+        // The plug's inside/outside test reads the skin's sides far from it,
+        // which an open ear surface can get wrong: the solid then loses its
+        // concha and comes out a few mm³ while passing every mesh check
+        // (2 mm³ on one simulated card scan with the card cut out, 3126 mm³
+        // with it left in; 598 mm³ on another with it left in, 2873 mm³ with
+        // it cut out). So the plug is built from the ear model first, with
+        // the anatomy from the ear's own shape (the cameras' mean direction
+        // is only a rough outward, about 8° off on the demo); then with the
+        // cameras' hint; then, if the card was cut out, from the ear model
+        // with the card left in (it lies behind the concha, outside the
+        // plug). The first plausible plug is kept, else the largest.
+        let with_card = || -> Result<Option<TriangleMesh>, PipelineError> {
+            if ear.report.card.is_none() {
+                return Ok(None);
+            }
+            let keep_card = f2e_surface::EarModelConfig {
+                remove_card: false,
+                ..config.ear.clone()
+            };
+            let m = f2e_surface::ear_model(&fused, &region, &keep_card)
+                .map_err(|e| PipelineError::stage("ear model", e))?;
+            Ok(Some(m.mesh))
         };
-        // The ear's own shape first: the cameras' mean direction is only a
-        // rough outward (about 8° off on the demo), and the plug's faceplate
-        // follows the outward it is given. The hint is the fallback.
-        let skin = f2e_earplug::plug_surface(&ear.mesh, &config.earplug);
-        let anatomy = f2e_earplug::detect_anatomy(&skin, None)
-            .or_else(|_| f2e_earplug::detect_anatomy(&skin, Some(&hint)))
-            .map_err(|e| PipelineError::stage("earplug", e))?;
-        f2e_earplug::build_earplug(&skin, &anatomy, &config.earplug)
-            .map_err(|e| PipelineError::stage("earplug", e))
+        let attempt = |ear_mesh: &TriangleMesh, hint: Option<&f2e_earplug::EarHint>| {
+            let skin = f2e_earplug::plug_surface(ear_mesh, &config.earplug);
+            let anatomy = f2e_earplug::detect_anatomy(&skin, hint)
+                .map_err(|e| PipelineError::stage("earplug", e))?;
+            f2e_earplug::build_earplug(&skin, &anatomy, &config.earplug)
+                .map_err(|e| PipelineError::stage("earplug", e))
+        };
+        let plausible = |p: &f2e_earplug::EarplugResult| {
+            p.volume_m3 >= MIN_PLAUSIBLE_PLUG_VOLUME_M3
+                && p.canal_length_m >= 0.5 * config.earplug.canal_length_m
+        };
+        let mut best: Option<f2e_earplug::EarplugResult> = None;
+        let mut last_err = None;
+        let mut consider = |r: Result<f2e_earplug::EarplugResult, PipelineError>| match r {
+            Ok(p) => {
+                let done = plausible(&p);
+                if best
+                    .as_ref()
+                    .is_none_or(|b| done || p.volume_m3 > b.volume_m3)
+                {
+                    best = Some(p);
+                }
+                done
+            }
+            Err(e) => {
+                last_err = Some(e);
+                false
+            }
+        };
+        let done = consider(attempt(&ear.mesh, None)) || consider(attempt(&ear.mesh, Some(&hint)));
+        if !done && let Some(m) = with_card()? {
+            let _ = consider(attempt(&m, None)) || consider(attempt(&m, Some(&hint)));
+        }
+        match (best, last_err) {
+            (Some(p), _) => Ok(p),
+            (None, Some(e)) => Err(e),
+            (None, None) => Err(PipelineError::stage("earplug", "no earplug could be built")),
+        }
     })?;
 
     // A plug that barely enters the canal passes every solid check but will
     // not seal or stay in: say so rather than hand it over silently.
+    // Ear plugs (concha and canal) are 1.5–5 cm³; far less means the solid
+    // lost its concha part even though it passes every mesh check.
+    if plug.volume_m3 < MIN_PLAUSIBLE_PLUG_VOLUME_M3 {
+        warnings.push(format!(
+            "the earplug is only {:.0} mm³ (ear plugs are 1500-5000 mm³): the concha part is missing; do not print it",
+            plug.volume_m3 * 1e9
+        ));
+    }
     if plug.canal_length_m < 0.5 * config.earplug.canal_length_m {
         warnings.push(format!(
             "the earplug enters the canal only {:.1} mm of the {:.1} mm asked for ({:.0} mm³): the canal entrance \
