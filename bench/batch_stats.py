@@ -1,0 +1,35 @@
+"""Aggregates a `fit2ear batch` output folder: every result's summary.json
+(ATE, Chamfer, completeness, plug checks, volume, canal, wall, mould undercut
+and cavity error). Usage: python3 bench/batch_stats.py OUT_DIR [-v]"""
+import json, os, sys, statistics as st
+root = sys.argv[1]
+rows = []
+for r in sorted(os.listdir(root)):
+    p = os.path.join(root, r, "summary.json")
+    if not os.path.isfile(p): continue
+    d = json.load(open(p))
+    e = d.get("eval") or {}
+    t = (e.get("trajectory") or {}).get("ate_m", {}).get("rmse")
+    s = e.get("surface") or {}
+    c05 = next((x["completeness"] for x in s.get("thresholds", []) if abs(x["threshold_m"]-5e-4)<1e-9), None)
+    ep = d.get("earplug") or {}
+    ch = ep.get("checks") or {}
+    ok = ch.get("watertight") and ch.get("edge_manifold") and ch.get("consistently_oriented") and ch.get("self_intersections") == 0
+    m = d.get("mould") or {}
+    rows.append(dict(rec=r, ate=t, chamfer=s.get("chamfer_m"), c05=c05, plug_ok=ok, vol=ep.get("volume_mm3"), canal=ep.get("canal_length_mm"),
+                     wall=ep.get("min_wall_thickness_mm"), undercut=m.get("max_undercut_depth_mm"), cav=m.get("cavity_volume_error"), total=d.get("total_seconds"), warn=len(d.get("warnings", []))))
+def q(key, f=1.0):
+    v = [r[key]*f for r in rows if r[key] is not None]
+    if not v: return "-"
+    v.sort()
+    return f"min {v[0]:.3f} med {st.median(v):.3f} max {v[-1]:.3f} (n={len(v)})"
+print(len(rows), "results;", sum(1 for r in rows if r["plug_ok"]), "plugs pass every check")
+for k, f in [("ate", 1e3), ("chamfer", 1e3), ("c05", 100), ("vol", 1), ("canal", 1), ("wall", 1), ("undercut", 1), ("cav", 100), ("total", 1)]:
+    print(f"{k:9s}", q(k, f))
+for kind in ["_R", "_R_F", "_H", "_H_F"]:
+    sel = [r for r in rows if r["rec"].endswith(kind) and (kind.endswith("_F") or not r["rec"].endswith("_F"))]
+    if sel:
+        a = [r["ate"]*1e3 for r in sel if r["ate"] is not None]; c = [r["chamfer"]*1e3 for r in sel if r["chamfer"] is not None]
+        print(f"{kind:5s} n={len(sel)} ATE mean {st.mean(a):.3f} max {max(a):.3f}  Chamfer mean {st.mean(c):.3f} max {max(c):.3f}")
+if "-v" in sys.argv:
+    for r in rows: print(r)
