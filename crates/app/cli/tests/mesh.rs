@@ -4,6 +4,9 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::{Scratch, fit2ear_ok as fit2ear};
 use f2e_geom::{Mat3, PinholeCamera, Se3, So3, Vec3};
 use f2e_io::{DepthMap, Frame, Recording, RgbImage};
 use std::path::Path;
@@ -92,42 +95,6 @@ fn write_scene(dir: &Path) -> Vec<(f64, Se3)> {
     let truth = serde_json::json!({ "ear_center_in_world": [0.0, 0.0, 0.0], "ear_outward_in_world": [0.0, 0.0, 1.0] });
     f2e_io::write_groundtruth(dir, &poses, &surface, None, &truth).unwrap();
     poses
-}
-
-/// A fresh scratch folder (the CLI crate has no tempfile dependency).
-struct Scratch(std::path::PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("f2e_cli_mesh_{name}_{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Self(dir)
-    }
-
-    fn path(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn fit2ear(args: &[&str]) -> std::process::Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_fit2ear"))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "fit2ear {args:?} failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
 }
 
 #[test]

@@ -4,46 +4,10 @@
 //! recording that must fail cleanly without leaving an output folder.
 #![allow(clippy::unwrap_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!(
-            "f2e_reconstruct_test_{name}_{}",
-            std::process::id()
-        ));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Self(dir)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn fit2ear(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fit2ear"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn ok(args: &[&str]) -> Output {
-    let out = fit2ear(args);
-    assert!(
-        out.status.success(),
-        "fit2ear {args:?} failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
+use common::{Scratch, fit2ear, fit2ear_ok as ok};
+use std::path::Path;
 
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
@@ -65,8 +29,8 @@ fn completeness_at_half_mm(eval: &serde_json::Value) -> f64 {
 #[test]
 fn robot_scan_with_card_reconstructs_close_to_the_truth() {
     let tmp = Scratch::new("robot");
-    let rec = tmp.0.join("rec");
-    let (rec_s, out) = (rec.to_str().unwrap(), tmp.0.join("out"));
+    let rec = tmp.path().join("rec");
+    let (rec_s, out) = (rec.to_str().unwrap(), tmp.path().join("out"));
     ok(&[
         "simulate", "--out", rec_s, "--card", "--frames", "40", "--seed", "7",
     ]);
@@ -111,7 +75,7 @@ fn robot_scan_with_card_reconstructs_close_to_the_truth() {
     // The surface stage alone, at the true poses: the target
     // (Chamfer at most 0.15 mm, completeness at 0.5 mm at least 0.9 of what
     // the sweep saw). Measured 0.140 mm and 93.0 %.
-    let meshed = tmp.0.join("meshed");
+    let meshed = tmp.path().join("meshed");
     let truth = rec.join("groundtruth/trajectory.tum");
     ok(&[
         "mesh",
@@ -136,14 +100,14 @@ fn robot_scan_with_card_reconstructs_close_to_the_truth() {
 #[test]
 fn a_broken_recording_fails_with_one_clear_line_and_writes_nothing() {
     let tmp = Scratch::new("broken");
-    let rec = tmp.0.join("rec");
+    let rec = tmp.path().join("rec");
     let rec_s = rec.to_str().unwrap();
     ok(&["simulate", "--out", rec_s, "--frames", "4", "--seed", "3"]);
     // Truncate one depth map.
     let depth = rec.join("depth_2.data");
     let bytes = std::fs::read(&depth).unwrap();
     std::fs::write(&depth, &bytes[..bytes.len() / 3]).unwrap();
-    let out = tmp.0.join("out");
+    let out = tmp.path().join("out");
     let run = fit2ear(&["reconstruct", rec_s, "--out", out.to_str().unwrap()]);
     assert!(!run.status.success());
     let stderr = String::from_utf8_lossy(&run.stderr);
@@ -154,7 +118,7 @@ fn a_broken_recording_fails_with_one_clear_line_and_writes_nothing() {
     assert_eq!(lines.len(), 1, "expected one error line:\n{stderr}");
     assert!(lines[0].contains("depth_2"), "{stderr}");
     assert!(!out.exists(), "the output folder was created");
-    let leftovers: Vec<_> = std::fs::read_dir(&tmp.0)
+    let leftovers: Vec<_> = std::fs::read_dir(tmp.path())
         .unwrap()
         .filter_map(|e| e.ok())
         .map(|e| e.file_name().to_string_lossy().into_owned())
