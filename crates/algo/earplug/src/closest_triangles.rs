@@ -219,22 +219,7 @@ impl ClosestTriangles {
                     return None;
                 }
                 let p = layout.position(i % nx, (i / nx) % ny, i / (nx * ny));
-                let mut tried = [NONE; 27];
-                tried[0] = own.1;
-                let mut n_tried = 1;
-                let mut best = own;
-                for_each_neighbour(i, dims, |j| {
-                    let t = triangle[j];
-                    if t == NONE || tried[..n_tried].contains(&t) {
-                        return;
-                    }
-                    tried[n_tried] = t;
-                    n_tried += 1;
-                    let d2 = distance_sq_to(&p, &mesh.tris[t as usize]);
-                    if d2 < best.0 {
-                        best = (d2, t);
-                    }
-                });
+                let best = best_of_neighbours(&p, i, dims, triangle, mesh, own);
                 (best.1 != own.1).then(|| mesh.walk(&p, best.1, best.0, true))
             })
             .collect();
@@ -296,21 +281,7 @@ impl ClosestTriangles {
             .map(|&i| {
                 let [nx, ny, _] = dims;
                 let p = layout.position(i % nx, (i / nx) % ny, i / (nx * ny));
-                let mut tried = [NONE; 26];
-                let mut n_tried = 0;
-                let mut best = (f64::INFINITY, NONE);
-                for_each_neighbour(i, dims, |j| {
-                    let t = triangle[j];
-                    if t == NONE || tried[..n_tried].contains(&t) {
-                        return;
-                    }
-                    tried[n_tried] = t;
-                    n_tried += 1;
-                    let d2 = distance_sq_to(&p, &mesh.tris[t as usize]);
-                    if d2 < best.0 || (d2 == best.0 && t < best.1) {
-                        best = (d2, t);
-                    }
-                });
+                let best = best_of_neighbours(&p, i, dims, triangle, mesh, (f64::INFINITY, NONE));
                 if best.1 == NONE {
                     (NONE, f64::INFINITY)
                 } else {
@@ -324,6 +295,36 @@ impl ClosestTriangles {
         }
         layer
     }
+}
+
+/// The closest to `p` of `seed` and the triangles of sample `i`'s up to 26
+/// neighbours (each tried once; ties to the lower triangle index), as
+/// `(distance², triangle)`.
+fn best_of_neighbours(
+    p: &Vec3,
+    i: usize,
+    dims: [usize; 3],
+    triangle: &[u32],
+    mesh: &WalkableMesh,
+    seed: (f64, u32),
+) -> (f64, u32) {
+    let mut tried = [NONE; 27];
+    tried[0] = seed.1;
+    let mut n_tried = 1;
+    let mut best = seed;
+    for_each_neighbour(i, dims, |j| {
+        let t = triangle[j];
+        if t == NONE || tried[..n_tried].contains(&t) {
+            return;
+        }
+        tried[n_tried] = t;
+        n_tried += 1;
+        let d2 = distance_sq_to(p, &mesh.tris[t as usize]);
+        if d2 < best.0 || (d2 == best.0 && t < best.1) {
+            best = (d2, t);
+        }
+    });
+    best
 }
 
 /// Calls `f` with each of the up to 26 neighbours of sample `i`.
