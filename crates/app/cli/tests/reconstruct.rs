@@ -126,3 +126,43 @@ fn a_broken_recording_fails_with_one_clear_line_and_writes_nothing() {
         .collect();
     assert!(leftovers.is_empty(), "staging left behind: {leftovers:?}");
 }
+
+#[test]
+fn a_scan_without_an_earplug_keeps_the_trajectory_and_ear_model() {
+    // The ear model cropped to a 4 mm disc: no concha, so no plug can be
+    // built; the run fails but writes everything before the plug.
+    let tmp = Scratch::new("noplug");
+    let rec = tmp.path().join("rec");
+    let rec_s = rec.to_str().unwrap();
+    ok(&["simulate", "--out", rec_s, "--frames", "12", "--seed", "3"]);
+    let config = tmp.path().join("tiny_crop.toml");
+    std::fs::write(&config, "[ear]\ncrop_radius_m = 0.004\n").unwrap();
+    let out = tmp.path().join("out");
+    let run = fit2ear(&[
+        "reconstruct",
+        rec_s,
+        "--out",
+        out.to_str().unwrap(),
+        "--config",
+        config.to_str().unwrap(),
+    ]);
+    assert!(!run.status.success());
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(stderr.contains("no earplug"), "{stderr}");
+    for f in [
+        "trajectory.tum",
+        "calibration.json",
+        "ear.ply",
+        "ear.stl",
+        "config.toml",
+        "summary.json",
+        "report.html",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    assert!(!out.join("earplug.stl").exists());
+    let summary = json(&out.join("summary.json"));
+    let why = summary["earplug_error"].as_str().unwrap();
+    assert!(why.contains("anatomy"), "{why}");
+    assert!(summary["eval"]["trajectory"].is_object(), "{summary}");
+}

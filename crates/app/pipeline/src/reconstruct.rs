@@ -39,8 +39,12 @@ pub struct ReconstructSummary {
     pub surface_triangles: usize,
     /// The ear model's statistics and checks.
     pub ear: serde_json::Value,
-    /// The earplug's measurements and checks.
+    /// The earplug's measurements and checks, or `{"error": ...}`.
     pub earplug: serde_json::Value,
+    /// Why no earplug was written, when it could not be built. Everything
+    /// before it (trajectory, ear model, report) is written all the same, so
+    /// a failed plug loses none of the scan; callers treat the run as failed.
+    pub earplug_error: Option<String>,
     /// The mould's report, when built.
     pub mould: Option<serde_json::Value>,
     /// Metrics against `groundtruth/`, when present.
@@ -52,7 +56,9 @@ pub struct ReconstructSummary {
 }
 
 /// Runs every stage on `recording_dir` and writes the outputs into `out_dir`
-/// atomically (a half-written `out_dir` never exists).
+/// atomically (a half-written `out_dir` never exists). When no earplug can
+/// be built the other outputs are still written and
+/// [`ReconstructSummary::earplug_error`] says why.
 pub fn reconstruct(
     recording_dir: &Path,
     out_dir: &Path,
@@ -170,19 +176,29 @@ pub fn reconstruct(
             (None, Some(e)) => Err(e),
             (None, None) => Err(PipelineError::stage("earplug", "no earplug could be built")),
         }
-    })?;
+    });
+    // A plug that cannot be built must not cost the trajectory and the ear
+    // model: they are written below, with the error in the summary.
+    let (plug, earplug_error) = match plug {
+        Ok(p) => (Some(p), None),
+        Err(e) => (None, Some(e.to_string())),
+    };
 
     // A plug that barely enters the canal passes every solid check but will
     // not seal or stay in: say so rather than hand it over silently.
     // Ear plugs (concha and canal) are 1.5–5 cm³; far less means the solid
     // lost its concha part even though it passes every mesh check.
-    if plug.volume_m3 < MIN_PLAUSIBLE_PLUG_VOLUME_M3 {
+    if let Some(plug) = &plug
+        && plug.volume_m3 < MIN_PLAUSIBLE_PLUG_VOLUME_M3
+    {
         warnings.push(format!(
             "the earplug is only {:.0} mm³ (ear plugs are 1500-5000 mm³): the concha part is missing; do not print it",
             plug.volume_m3 * 1e9
         ));
     }
-    if plug.canal_length_m < 0.5 * config.earplug.canal_length_m {
+    if let Some(plug) = &plug
+        && plug.canal_length_m < 0.5 * config.earplug.canal_length_m
+    {
         warnings.push(format!(
             "the earplug enters the canal only {:.1} mm of the {:.1} mm asked for ({:.0} mm³): the canal entrance \
              was probably not found on the ear model; check the plug before printing",
@@ -191,7 +207,7 @@ pub fn reconstruct(
             plug.volume_m3 * 1e9
         ));
     }
-    let mould = if config.output.mould {
+    let mould = if let Some(plug) = plug.as_ref().filter(|_| config.output.mould) {
         Some(
             timer
                 .run("mould", 0, |_| {
@@ -224,19 +240,13 @@ pub fn reconstruct(
         write_json(&dir.join("calibration.json"), &traj.calibration)?;
         f2e_io::write_ply_mesh(&dir.join("ear.ply"), &ear.mesh, true)?;
         f2e_io::write_stl(&dir.join("ear.stl"), &ear.mesh)?;
-        f2e_io::write_stl(&dir.join("earplug.stl"), &plug.mesh)?;
-        f2e_io::write_3mf(&dir.join("earplug.3mf"), &[("earplug", &plug.mesh)])?;
-        outputs.extend(
-            [
-                "trajectory.tum",
-                "calibration.json",
-                "ear.ply",
-                "ear.stl",
-                "earplug.stl",
-                "earplug.3mf",
-            ]
-            .map(String::from),
-        );
+        outputs
+            .extend(["trajectory.tum", "calibration.json", "ear.ply", "ear.stl"].map(String::from));
+        if let Some(plug) = &plug {
+            f2e_io::write_stl(&dir.join("earplug.stl"), &plug.mesh)?;
+            f2e_io::write_3mf(&dir.join("earplug.3mf"), &[("earplug", &plug.mesh)])?;
+            outputs.extend(["earplug.stl", "earplug.3mf"].map(String::from));
+        }
         if let Some(m) = &mould {
             f2e_io::write_stl(&dir.join("mould_a.stl"), &m.half_a)?;
             f2e_io::write_stl(&dir.join("mould_b.stl"), &m.half_b)?;
@@ -266,7 +276,7 @@ pub fn reconstruct(
                 Some(&rec.frames[0].camera),
                 &traj.world_from_camera,
                 &ear.mesh,
-                Some(&plug.mesh),
+                plug.as_ref().map(|p| &p.mesh),
                 &config.earplug,
             )
         })
@@ -281,7 +291,11 @@ pub fn reconstruct(
         surface_vertices: fused.vertices.len(),
         surface_triangles: fused.triangles.len(),
         ear: serde_json::to_value(&ear.report).unwrap_or(serde_json::Value::Null),
-        earplug: earplug_json(&plug),
+        earplug: match (&plug, &earplug_error) {
+            (Some(p), _) => earplug_json(p),
+            (None, e) => serde_json::json!({ "error": e }),
+        },
+        earplug_error,
         mould: mould.as_ref().map(mould_json),
         eval,
         warnings,
@@ -302,7 +316,7 @@ pub fn reconstruct(
         &summary,
         &traj.world_from_camera,
         &ear.mesh,
-        &plug.mesh,
+        plug.as_ref().map(|p| &p.mesh),
         recording_dir,
         &residuals,
     );
@@ -390,7 +404,7 @@ fn report_page(
     summary: &ReconstructSummary,
     trajectory: &[(i64, Se3)],
     ear: &TriangleMesh,
-    plug: &TriangleMesh,
+    plug: Option<&TriangleMesh>,
     recording_dir: &Path,
     residuals: &[(String, f64)],
 ) -> String {
@@ -422,6 +436,9 @@ fn report_page(
             ));
         }
     }
+    if let Some(e) = &summary.earplug_error {
+        facts.push(("earplug".to_string(), format!("not built: {e}")));
+    }
     let mut metrics = Vec::new();
     let mut truth_positions = None;
     if let Some(e) = &summary.eval {
@@ -440,20 +457,19 @@ fn report_page(
         trajectory_truth: truth_positions,
         residuals: residuals.to_vec(),
         residual_samples: Vec::new(),
-        meshes: vec![
-            ViewerMesh {
-                name: "ear model",
-                color: [0.85, 0.66, 0.56],
-                alpha: 1.0,
-                mesh: ear,
-            },
-            ViewerMesh {
-                name: "earplug",
-                color: [0.2, 0.7, 0.35],
-                alpha: 0.85,
-                mesh: plug,
-            },
-        ],
+        meshes: std::iter::once(ViewerMesh {
+            name: "ear model",
+            color: [0.85, 0.66, 0.56],
+            alpha: 1.0,
+            mesh: ear,
+        })
+        .chain(plug.map(|mesh| ViewerMesh {
+            name: "earplug",
+            color: [0.2, 0.7, 0.35],
+            alpha: 0.85,
+            mesh,
+        }))
+        .collect(),
         warnings: summary.warnings.clone(),
         summary_json: serde_json::to_string_pretty(summary).unwrap_or_default(),
     };

@@ -52,19 +52,34 @@ fn one(rec: &Path, out: &Path, config: &f2e_pipeline::Config, force: bool) -> Ro
         && let Ok(text) = std::fs::read_to_string(&summary_path)
         && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
     {
+        let status = match v.get("earplug_error").and_then(|e| e.as_str()) {
+            Some(e) => format!("failed (cached): {e}").replace(['\n', ','], " "),
+            None => "ok (cached)".into(),
+        };
         return Row {
             name,
-            status: "ok (cached)".into(),
+            status,
             summary: Some(v),
         };
     }
     let progress = crate::progress::TerminalProgress::lines(&format!("[{name}] "));
     match f2e_pipeline::reconstruct(rec, &dest, config, &progress) {
-        Ok(s) => Row {
-            name,
-            status: "ok".into(),
-            summary: serde_json::to_value(&s).ok(),
-        },
+        Ok(s) => {
+            let status = match &s.earplug_error {
+                // The rest of the outputs are written: keep their summary.
+                Some(e) => {
+                    let msg = format!("no earplug: {e}").replace(['\n', ','], " ");
+                    eprintln!("[{name}] failed: {msg}");
+                    format!("failed: {msg}")
+                }
+                None => "ok".into(),
+            };
+            Row {
+                name,
+                status,
+                summary: serde_json::to_value(&s).ok(),
+            }
+        }
         Err(e) => {
             let msg = format!("{e:#}").replace(['\n', ','], " ");
             eprintln!("[{name}] failed: {msg}");

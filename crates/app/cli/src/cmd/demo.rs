@@ -65,5 +65,5 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    Ok(())
+    super::reconstruct::earplug_outcome(&summary, &result)
 }

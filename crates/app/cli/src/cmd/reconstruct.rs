@@ -44,7 +44,19 @@ pub fn run(args: ReconstructArgs) -> anyhow::Result<()> {
     let summary = f2e_pipeline::reconstruct(&args.recording, &args.out, &config, &progress)
         .with_context(|| format!("reconstructing {}", args.recording.display()))?;
     print_summary(&summary, &args.out);
-    Ok(())
+    earplug_outcome(&summary, &args.out)
+}
+
+/// An error when the run wrote everything but the earplug (the exit status
+/// then says the job is not done; the rest of the outputs stay).
+pub fn earplug_outcome(s: &f2e_pipeline::ReconstructSummary, out: &Path) -> anyhow::Result<()> {
+    match &s.earplug_error {
+        None => Ok(()),
+        Some(e) => anyhow::bail!(
+            "no earplug: {e}; the trajectory, ear model and report are in {}",
+            out.display()
+        ),
+    }
 }
 
 /// The short table printed after a reconstruction.
