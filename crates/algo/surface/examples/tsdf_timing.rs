@@ -27,7 +27,13 @@ fn main() {
     };
     let spheres = [(Vec3::zeros(), 0.08), (Vec3::new(0.085, 0.0, 0.0), 0.02)];
     let ear = Vec3::new(0.1, 0.0, 0.0);
+    // `tsdf_timing 0.5 30` fuses only the first 30 frames (for valgrind).
+    let count: usize = std::env::args()
+        .nth(2)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(100);
     let frames: Vec<(Vec<f32>, Se3)> = (0..100)
+        .take(count)
         .map(|i| {
             let a = (i as f64 / 100.0 - 0.5) * 1.2;
             let b = ((i as f64) * 0.37).sin() * 0.3;
@@ -85,5 +91,12 @@ fn main() {
             volume.memory_bytes() as f64 / 1e6,
             mesh.triangles.len()
         );
+        // A checksum of the mesh, to compare implementations bit for bit.
+        let sum: f64 = mesh
+            .vertices
+            .iter()
+            .map(|v| v.x + 2.0 * v.y + 3.0 * v.z)
+            .sum();
+        println!("vertex checksum {sum:.12e}");
     }
 }

@@ -258,6 +258,19 @@ impl TsdfVolume {
             camera.cy as f32,
         );
         let (w_f, h_f) = (w_f as f32, h_f as f32);
+        let frame = FrameProjection {
+            step,
+            fx,
+            fy,
+            cx,
+            cy,
+            w_f,
+            h_f,
+            width: w,
+            trunc,
+            max_weight,
+            readings,
+        };
         self.blocks
             .par_iter_mut()
             .zip(is_touched.par_iter())
@@ -270,46 +283,16 @@ impl TsdfVolume {
                 ) * (BLOCK_EDGE as f64 * vs);
                 let b = camera_from_world.transform_point(&base);
                 let base_in_camera = [b.x as f32, b.y as f32, b.z as f32];
-                for z in 0..BLOCK_EDGE {
-                    for y in 0..BLOCK_EDGE {
-                        let row: [f32; 3] = std::array::from_fn(|r| {
-                            base_in_camera[r] + step[1][r] * y as f32 + step[2][r] * z as f32
-                        });
-                        for x in 0..BLOCK_EDGE {
-                            let v = x + BLOCK_EDGE * (y + BLOCK_EDGE * z);
-                            let p: [f32; 3] =
-                                std::array::from_fn(|r| row[r] + step[0][r] * x as f32);
-                            if p[2] <= 0.0 {
-                                continue;
-                            }
-                            let inv_z = 1.0 / p[2];
-                            let u = fx * p[0] * inv_z + cx;
-                            let vv = fy * p[1] * inv_z + cy;
-                            if !(u >= 0.0 && vv >= 0.0 && u < w_f && vv < h_f) {
-                                continue;
-                            }
-                            let [depth, wr] = readings[u as usize + w * vv as usize];
-                            if wr <= 0.0 {
-                                continue;
-                            }
-                            let sdf = depth - p[2];
-                            if sdf < -trunc {
-                                continue;
-                            }
-                            let tsdf = (sdf / trunc).min(1.0);
-                            let w_old = block.weight[v];
-                            let w_new = (w_old + wr).min(max_weight);
-                            let wr_eff = w_new - w_old;
-                            if wr_eff <= 0.0 {
-                                continue;
-                            }
-                            block.tsdf[v] = (block.tsdf[v] * w_old + tsdf * wr_eff) / w_new;
-                            block.weight[v] = w_new;
-                            if let Some((px, rw, rh)) = rgb {
+                match rgb {
+                    None => frame.update_block(block, base_in_camera, |_, _, _, _, _| {}),
+                    Some((px, rw, rh)) => {
+                        frame.update_block(
+                            block,
+                            base_in_camera,
+                            |c, (u, vv), w_old, wr_eff, w_new| {
                                 let cu = ((u / w_f * rw as f32) as usize).min(rw as usize - 1);
                                 let cv = ((vv / h_f * rh as f32) as usize).min(rh as usize - 1);
                                 let o = 3 * (cu + rw as usize * cv);
-                                let c = &mut block.color[v];
                                 for k in 0..3 {
                                     let mixed =
                                         (c[k] as f32 * w_old + px[o + k] as f32 * wr_eff) / w_new;
@@ -318,10 +301,95 @@ impl TsdfVolume {
                                     // the libm call (13 % of the TSDF stage).
                                     c[k] = (mixed + 0.5) as u8;
                                 }
-                            }
-                        }
+                            },
+                        )
                     }
                 }
             });
+    }
+}
+
+/// What the voxel update of one frame needs, in f32 (the hot loop).
+struct FrameProjection<'a> {
+    /// Voxel steps along world x, y, z, in the camera frame.
+    step: [[f32; 3]; 3],
+    fx: f32,
+    fy: f32,
+    cx: f32,
+    cy: f32,
+    w_f: f32,
+    h_f: f32,
+    width: usize,
+    trunc: f32,
+    max_weight: f32,
+    /// (depth, weight) per pixel; weight 0 = no reading.
+    readings: &'a [[f32; 2]],
+}
+
+impl FrameProjection<'_> {
+    /// Updates every voxel of `block` (origin `base_in_camera`) that sees a
+    /// reading in front of it or within the truncation behind it. The test
+    /// is computed without branches (a voxel that is skipped keeps its
+    /// values through a select), which is what makes the loop fast: which
+    /// voxels qualify is unpredictable. `color` updates the colour of a voxel
+    /// that was updated, given its pixel, old weight, added weight and new weight.
+    #[inline(always)]
+    fn update_block(
+        &self,
+        block: &mut super::volume::Block,
+        base_in_camera: [f32; 3],
+        mut color: impl FnMut(&mut [u8; 3], (f32, f32), f32, f32, f32),
+    ) {
+        let step = &self.step;
+        let tsdf = &mut *block.tsdf;
+        let weight = &mut *block.weight;
+        let colors = &mut *block.color;
+        let last = self.readings.len().saturating_sub(1);
+        for z in 0..BLOCK_EDGE {
+            for y in 0..BLOCK_EDGE {
+                let row: [f32; 3] = std::array::from_fn(|r| {
+                    base_in_camera[r] + step[1][r] * y as f32 + step[2][r] * z as f32
+                });
+                // Pass 1, the eight voxels of the row side by side (the
+                // compiler vectorises it): depth, pixel and whether it is in
+                // the image. The coordinates are clamped into the image
+                // before the integer conversion, so it cannot overflow.
+                let mut depth_z = [0f32; BLOCK_EDGE];
+                let mut uv = [[0f32; 2]; BLOCK_EDGE];
+                let mut pixel = [0usize; BLOCK_EDGE];
+                let mut inside = [false; BLOCK_EDGE];
+                for x in 0..BLOCK_EDGE {
+                    let p: [f32; 3] = std::array::from_fn(|r| row[r] + step[0][r] * x as f32);
+                    let inv_z = 1.0 / p[2];
+                    let u = self.fx * p[0] * inv_z + self.cx;
+                    let vv = self.fy * p[1] * inv_z + self.cy;
+                    inside[x] =
+                        (p[2] > 0.0) & (u >= 0.0) & (vv >= 0.0) & (u < self.w_f) & (vv < self.h_f);
+                    let col = u.clamp(0.0, self.w_f - 1.0) as u32 as usize;
+                    let line = vv.clamp(0.0, self.h_f - 1.0) as u32 as usize;
+                    pixel[x] = col + self.width * line;
+                    depth_z[x] = p[2];
+                    uv[x] = [u, vv];
+                }
+                // Pass 2, the reading and the running average.
+                for x in 0..BLOCK_EDGE {
+                    let v = x + BLOCK_EDGE * (y + BLOCK_EDGE * z);
+                    let [depth, wr] = self.readings[pixel[x].min(last)];
+                    let sdf = depth - depth_z[x];
+                    let w_old = weight[v];
+                    let w_new = (w_old + wr).min(self.max_weight);
+                    let wr_eff = w_new - w_old;
+                    // NaN depth has weight 0, so `wr > 0` also rules it out.
+                    let update = inside[x] & (wr > 0.0) & (sdf >= -self.trunc) & (wr_eff > 0.0);
+                    let reading = (sdf / self.trunc).min(1.0);
+                    let mixed = (tsdf[v] * w_old + reading * wr_eff) / w_new;
+                    tsdf[v] = if update { mixed } else { tsdf[v] };
+                    weight[v] = if update { w_new } else { w_old };
+                    if update {
+                        color(&mut colors[v], (uv[x][0], uv[x][1]), w_old, wr_eff, w_new);
+                    }
+                }
+            }
+        }
     }
 }
