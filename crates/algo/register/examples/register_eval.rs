@@ -259,6 +259,7 @@ fn export(args: &[String]) {
         let (gd, gm) = error(&g.target_from_source, &truth);
         let (d, m) = error(&icp.target_from_source, &truth);
         let mt = truth.matrix();
+        let mg = g.target_from_source.matrix();
         eprintln!(
             "pair {s}->{t}: {} / {} points, fpfh {:.3} s ransac {:.3} s ({} it) icp {:.3} s, err {d:.4} deg {m:.4} mm",
             src.len(),
@@ -271,6 +272,7 @@ fn export(args: &[String]) {
         pairs.push(serde_json::json!({
             "source": s, "target": t,
             "truth": (0..4).map(|r| (0..4).map(|c| mt[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+            "global_target_from_source": (0..4).map(|r| (0..4).map(|c| mg[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
             "ours": {
                 "fpfh_s": fpfh_s, "ransac_s": ransac_s, "icp_s": icp_s,
                 "ransac_iterations": g.iterations, "icp_iterations": icp.iterations,
@@ -303,6 +305,133 @@ fn export(args: &[String]) {
         out["pairs"].as_array().map_or(0, |a| a.len()),
         dir.display()
     );
+}
+
+/// Reads a `cloud_{k}.xyzn` file `export` wrote.
+fn read_xyzn(path: &std::path::Path) -> PointCloud {
+    let text = std::fs::read_to_string(path).unwrap();
+    let (mut points, mut normals) = (Vec::new(), Vec::new());
+    for line in text.lines() {
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|x| x.parse().unwrap())
+            .collect();
+        points.push(f2e_geom::Vec3::new(v[0], v[1], v[2]));
+        normals.push(f2e_geom::Vec3::new(v[3], v[4], v[5]));
+    }
+    let mut c = PointCloud::from_points(points);
+    c.normals = Some(normals);
+    c
+}
+
+fn mat4(v: &serde_json::Value) -> Se3 {
+    let m = f2e_geom::Mat4::from_fn(|r, c| v[r][c].as_f64().unwrap());
+    Se3::from_matrix(&m).unwrap()
+}
+
+/// ICP alone on the pairs an `export` wrote, from its RANSAC results, with
+/// the bench parameters: the fastest of `--repeat` runs per pair, with and
+/// without the target k-d tree build (Open3D's `registration_icp` builds
+/// its own), iterations and accuracy. `bench/register/open3d_icp.py DIR`
+/// is the Open3D side. `--repeat 0 --cpu-only` runs no ICP at all, so a
+/// profiler's counts of `--repeat 1 --cpu-only` minus those are one ICP run
+/// per pair.
+fn icp_only(args: &[String]) {
+    let dir = std::path::PathBuf::from(args.get(1).expect("icp DIR"));
+    let repeat: usize = arg(args, "--repeat", 5usize);
+    // Only the CPU-time phase (for instruction-counting profilers).
+    let cpu_only = args.iter().any(|a| a == "--cpu-only");
+    let ours: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("ours.json")).unwrap()).unwrap();
+    let (_, _, icp_cfg) = bench_params();
+    let mut cache = std::collections::HashMap::new();
+    let (mut t_icp, mut t_all, mut iters, mut ok, mut n) = (0.0, 0.0, 0, 0, 0);
+    let (mut rot, mut tra) = (Vec::new(), Vec::new());
+    for pair in ours["pairs"].as_array().unwrap() {
+        let (s, t) = (
+            pair["source"].as_u64().unwrap() as usize,
+            pair["target"].as_u64().unwrap() as usize,
+        );
+        for k in [s, t] {
+            cache
+                .entry(k)
+                .or_insert_with(|| read_xyzn(&dir.join(format!("cloud_{k}.xyzn"))));
+        }
+        let (src, tgt) = (&cache[&s], &cache[&t]);
+        let guess = mat4(&pair["global_target_from_source"]);
+        let truth = mat4(&pair["truth"]);
+        let (mut best_icp, mut best_all) = (f64::INFINITY, f64::INFINITY);
+        let mut result = None;
+        for _ in 0..if cpu_only { 0 } else { repeat } {
+            let t0 = Instant::now();
+            let tree = f2e_geom::KdTree::new(&tgt.points);
+            let t1 = Instant::now();
+            let r = icp_point_to_plane_with_index(src, tgt, &tree, &guess, &icp_cfg).unwrap();
+            let t2 = Instant::now();
+            best_icp = best_icp.min((t2 - t1).as_secs_f64());
+            best_all = best_all.min((t2 - t0).as_secs_f64());
+            result = Some(r);
+        }
+        let Some(r) = result else { continue };
+        let (d, m) = error(&r.target_from_source, &truth);
+        t_icp += best_icp;
+        t_all += best_all;
+        iters += r.iterations;
+        n += 1;
+        ok += usize::from(d < 1.0 && m < 2.0);
+        rot.push(d);
+        tra.push(m);
+    }
+    // CPU time of all the pairs' ICP, `repeat` times over: less sensitive
+    // than wall time to other processes on a shared machine.
+    let prepared: Vec<_> = ours["pairs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|pair| {
+            let (s, t) = (
+                pair["source"].as_u64().unwrap() as usize,
+                pair["target"].as_u64().unwrap() as usize,
+            );
+            let guess = mat4(&pair["global_target_from_source"]);
+            (s, t, f2e_geom::KdTree::new(&cache[&t].points), guess)
+        })
+        .collect();
+    let (cpu0, wall0) = (process_cpu_s(), Instant::now());
+    for _ in 0..repeat {
+        for (s, t, tree, guess) in &prepared {
+            icp_point_to_plane_with_index(&cache[s], &cache[t], tree, guess, &icp_cfg).unwrap();
+        }
+    }
+    let runs = (repeat * prepared.len()) as f64;
+    println!(
+        "{n} pairs: icp CPU {:.2} ms/pair (wall {:.2}, {} threads), best wall {:.2} ms/pair, with tree build {:.2} ms/pair, {:.2} iterations/pair, success {ok}/{n}, median {:.4} deg {:.4} mm, p99 {:.4} deg {:.4} mm",
+        (process_cpu_s() - cpu0) * 1e3 / runs,
+        wall0.elapsed().as_secs_f64() * 1e3 / runs,
+        rayon::current_num_threads(),
+        t_icp * 1e3 / n as f64,
+        t_all * 1e3 / n as f64,
+        iters as f64 / n as f64,
+        percentile(&mut rot.clone(), 0.5),
+        percentile(&mut tra.clone(), 0.5),
+        percentile(&mut rot, 0.99),
+        percentile(&mut tra, 0.99),
+    );
+}
+
+/// User + system CPU time of this process so far, seconds (Linux).
+fn process_cpu_s() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the parenthesised command name: utime and stime are the
+    // 12th and 13th, in clock ticks (100 per second on Linux).
+    let rest = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .map(|x| x.parse().unwrap_or(0.0))
+        .collect();
+    f.iter().sum::<f64>() / 100.0
 }
 
 /// ICP started from the true relative pose, on noise-free and noisy
@@ -377,6 +506,7 @@ fn main() {
         Some("eval") => eval(&args),
         Some("export") => export(&args),
         Some("diag") => diag(&args),
+        Some("icp") => icp_only(&args),
         _ => eprintln!(
             "usage: register_eval eval [--seeds 0,1,2] [--frames 40] | export DIR [--seed 0] [--gap 3] [--capture robot|hand] [--repeat 1]"
         ),

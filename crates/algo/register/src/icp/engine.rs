@@ -2,15 +2,21 @@
 //! associate, build the normal equations, solve, update on the left, repeat.
 
 use super::config::{IcpConfig, IcpResult};
+use crate::correspondence_grid::CorrespondenceGrid;
 use crate::error::RegisterError;
-use crate::information::{CHUNK, constraint_ratio, information_from_pairs, inlier_pairs};
-use f2e_geom::{Mat3, Mat6, NearestNeighbors, PointCloud, Se3, Vec3, Vec6};
+use crate::information::{CHUNK, constraint_ratio, information_from_pairs};
+use f2e_geom::{Mat3, Mat6, NearestNeighbors, Neighbor, PointCloud, Se3, Vec3, Vec6};
 use rayon::prelude::*;
 
 /// Normal equations `H δ = −g` accumulated over correspondences.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct System {
+    /// `H`, or the part of it added directly (generalized ICP's 3-row
+    /// blocks); [`Self::hessian`] is the whole.
     pub h: Mat6,
+    /// The lower triangle of what [`Self::add_row`] adds to `H`, row by row
+    /// (`H[a][b]`, `b ≤ a`): 21 products per row instead of 36.
+    lower: [f64; 21],
     pub g: Vec6,
     pub inliers: usize,
     /// Sum of the inliers' squared point-to-point distances, m².
@@ -21,10 +27,27 @@ impl System {
     fn zero() -> Self {
         Self {
             h: Mat6::zeros(),
+            lower: [0.0; 21],
             g: Vec6::zeros(),
             inliers: 0,
             sum_sq_m2: 0.0,
         }
+    }
+
+    /// The whole `H` (symmetric).
+    fn hessian(&self) -> Mat6 {
+        let mut h = self.h;
+        let mut k = 0;
+        for a in 0..6 {
+            for b in 0..=a {
+                h[(a, b)] += self.lower[k];
+                if b != a {
+                    h[(b, a)] += self.lower[k];
+                }
+                k += 1;
+            }
+        }
+        h
     }
 
     /// Open3D's `(fitness, inlier_rmse)` of the correspondences.
@@ -35,17 +58,29 @@ impl System {
         )
     }
 
-    fn add(mut self, o: &System) -> Self {
+    fn add(mut self, o: &Self) -> Self {
         self.h += o.h;
+        for (l, o) in self.lower.iter_mut().zip(&o.lower) {
+            *l += o;
+        }
         self.g += o.g;
         self.inliers += o.inliers;
         self.sum_sq_m2 += o.sum_sq_m2;
         self
     }
 
-    /// Adds one weighted residual with its Jacobian row.
+    /// Adds one weighted residual with its Jacobian row: `w jᵀj` to `H`
+    /// (its lower triangle, each entry `(w j_a) j_b` as the full outer
+    /// product would have it), `w r j` to `g`.
     pub fn add_row(&mut self, j: &Vec6, r: f64, w: f64) {
-        self.h += (w * j) * j.transpose();
+        let wj = w * j;
+        let mut k = 0;
+        for a in 0..6 {
+            for b in 0..=a {
+                self.lower[k] += wj[a] * j[b];
+                k += 1;
+            }
+        }
         self.g += (w * r) * j;
     }
 }
@@ -63,6 +98,39 @@ pub(crate) trait Objective: Sync {
         system: &mut System,
     );
 }
+
+/// The correspondence search of one run: a [`CorrespondenceGrid`] over the
+/// target points when it suits the cloud and the gate (built once per run,
+/// linear time), else the caller's index. Both are exact with the same tie
+/// rule, so the choice changes the speed, not the result.
+enum Search<'a, N> {
+    Grid(CorrespondenceGrid),
+    Index(&'a N),
+}
+
+impl<'a, N: NearestNeighbors> Search<'a, N> {
+    fn new(target: &PointCloud, target_index: &'a N, max_dist_m: f64) -> Self {
+        CorrespondenceGrid::new(&target.points, max_dist_m)
+            .map_or(Self::Index(target_index), Self::Grid)
+    }
+
+    /// The nearest target point at squared distance at most `max_sq`.
+    fn nearest_within_sq(&self, query: &Vec3, max_sq: f64) -> Option<Neighbor> {
+        match self {
+            Self::Grid(grid) => grid.nearest_within_sq(query, max_sq),
+            Self::Index(index) => index
+                .nearest_within(query, max_sq.sqrt() * (1.0 + BOUND_SLACK))
+                .filter(|n| n.distance_sq <= max_sq),
+        }
+    }
+}
+
+/// Relative slack on a last match's squared distance used as the search bound
+/// (the bound only has to be at least the nearest distance).
+const BOUND_SLACK: f64 = 1e-12;
+
+/// No match (a `matches` slot's value).
+const NO_MATCH: u32 = u32::MAX;
 
 /// Checks the clouds and the guess shared by every variant.
 pub(crate) fn check_inputs(
@@ -88,12 +156,25 @@ pub(crate) fn check_inputs(
 }
 
 /// Runs the loop from `guess` and evaluates the final transform.
-pub(crate) fn run(
+pub(crate) fn run<O: Objective>(
     source: &PointCloud,
     target: &PointCloud,
     target_index: &impl NearestNeighbors,
     guess: &Se3,
-    objective: &impl Objective,
+    objective: &O,
+    config: &IcpConfig,
+) -> IcpResult {
+    let search = Search::new(target, target_index, config.max_correspondence_distance_m);
+    run_with(source, target, &search, guess, objective, config)
+}
+
+/// [`run`] with the correspondence search chosen.
+fn run_with<N: NearestNeighbors, O: Objective>(
+    source: &PointCloud,
+    target: &PointCloud,
+    search: &Search<'_, N>,
+    guess: &Se3,
+    objective: &O,
     config: &IcpConfig,
 ) -> IcpResult {
     let mut target_from_source = *guess;
@@ -101,20 +182,25 @@ pub(crate) fn run(
     let mut iterations = 0;
     let mut previous_step: Option<Vec6> = None;
     let mut previous_fit: Option<(f64, f64)> = None;
-    // The inlier pairs of the last search, when the loop stops without
-    // moving after it (the evaluation would repeat that very search).
-    let mut final_pairs = None;
-    let normals = target.normals.as_deref().unwrap_or(&[]);
+    // Each source point's match of the last search (`NO_MATCH` if none): its
+    // distance at the new transform bounds the new nearest distance, which
+    // prunes the search; at the end, the inlier pairs.
+    let mut matches = vec![NO_MATCH; source.len()];
+    // The squared distances' sum of the last search while the transform has
+    // not moved since (the evaluation would repeat that very search).
+    let mut current_sum_sq = None;
     for _ in 0..config.max_iterations {
         iterations += 1;
-        let (system, pairs) = build_system(
+        let system = build_system(
             source,
-            normals,
-            target_index,
+            target,
+            search,
+            &mut matches,
             &target_from_source,
-            objective,
+            Some(objective),
             config,
         );
+        current_sum_sq = Some(system.sum_sq_m2);
         if system.inliers < config.min_inliers.max(6) {
             break;
         }
@@ -126,12 +212,12 @@ pub(crate) fn run(
             && (fit.1 - prev.1).abs() < config.relative_rmse_m
         {
             converged = true;
-            final_pairs = Some((pairs, system.sum_sq_m2));
             break;
         }
         previous_fit = Some(fit);
         let Some(step) = solve(&system) else { break };
         target_from_source = Se3::exp(&step) * target_from_source;
+        current_sum_sq = None;
         if is_small(&step, config) {
             converged = true;
             break;
@@ -147,15 +233,19 @@ pub(crate) fn run(
         }
         previous_step = Some(step);
     }
-    let (pairs, sum_sq) = final_pairs.unwrap_or_else(|| {
-        inlier_pairs(
+    let sum_sq = current_sum_sq.unwrap_or_else(|| {
+        build_system(
             source,
             target,
-            target_index,
+            search,
+            &mut matches,
             &target_from_source,
-            config.max_correspondence_distance_m,
+            None::<&O>,
+            config,
         )
+        .sum_sq_m2
     });
+    let pairs = inlier_pairs(source, target, &matches, &target_from_source);
     evaluate(
         source.len(),
         &pairs,
@@ -167,6 +257,26 @@ pub(crate) fn run(
     )
 }
 
+/// The inlier pairs `(aligned source point, target normal)` of `matches`
+/// (the last search's, at `target_from_source`), in source order: what
+/// [`crate::information::information_matrix`] pairs at this transform.
+fn inlier_pairs(
+    source: &PointCloud,
+    target: &PointCloud,
+    matches: &[u32],
+    target_from_source: &Se3,
+) -> Vec<(Vec3, Vec3)> {
+    let rotation = target_from_source.rotation.matrix();
+    let t = target_from_source.translation;
+    let normals = target.normals.as_deref().unwrap_or(&[]);
+    source
+        .points
+        .iter()
+        .zip(matches)
+        .filter_map(|(p, &j)| normals.get(j as usize).map(|n| (rotation * p + t, *n)))
+        .collect()
+}
+
 /// Both parts of a step are below the convergence thresholds.
 fn is_small(step: &Vec6, config: &IcpConfig) -> bool {
     step.fixed_rows::<3>(0).norm() < config.translation_eps_m
@@ -174,69 +284,77 @@ fn is_small(step: &Vec6, config: &IcpConfig) -> bool {
 }
 
 /// Associates every source point with its nearest target point within the
-/// correspondence distance and accumulates the variant's normal equations
-/// (fixed chunks, summed in order: reproducible). Also returns the inlier
-/// pairs `(aligned source point, target normal)`, exactly as
-/// [`inlier_pairs`] finds them at this transform.
-fn build_system(
+/// correspondence distance, into `matches`, and accumulates the variant's
+/// normal equations, if given (fixed chunks, summed in order:
+/// reproducible). The search of each point is bounded by the distance, at
+/// this transform, of its last match (`matches` on entry) or else of the
+/// previous point's match, which only prunes it: the match is the exact
+/// nearest (ties to the lower index) whatever the bound.
+fn build_system<N: NearestNeighbors, O: Objective>(
     source: &PointCloud,
-    target_normals: &[Vec3],
-    target_index: &impl NearestNeighbors,
+    target: &PointCloud,
+    search: &Search<'_, N>,
+    matches: &mut [u32],
     target_from_source: &Se3,
-    objective: &impl Objective,
+    objective: Option<&O>,
     config: &IcpConfig,
-) -> (System, Vec<(Vec3, Vec3)>) {
+) -> System {
     let max_sq = config.max_correspondence_distance_m.powi(2);
     let rotation = target_from_source.rotation.matrix();
     let t = target_from_source.translation;
-    let chunks: Vec<(System, Vec<(Vec3, Vec3)>)> = source
+    let bound_of = |pa: &Vec3, j: u32| {
+        target.points.get(j as usize).map_or(f64::INFINITY, |q| {
+            let (dx, dy, dz) = (q.x - pa.x, q.y - pa.y, q.z - pa.z);
+            (dx * dx + dy * dy + dz * dz) * (1.0 + BOUND_SLACK)
+        })
+    };
+    let chunks: Vec<System> = source
         .points
         .par_chunks(CHUNK)
+        .zip(matches.par_chunks_mut(CHUNK))
         .enumerate()
-        .map(|(c, chunk)| {
+        .map(|(c, (chunk, chunk_matches))| {
             let mut system = System::zero();
-            let mut pairs = Vec::with_capacity(chunk.len());
-            for (k, p) in chunk.iter().enumerate() {
+            let mut previous = NO_MATCH;
+            for (k, (p, slot)) in chunk.iter().zip(chunk_matches.iter_mut()).enumerate() {
                 let pa = rotation * p + t;
-                if let Some(nb) =
-                    target_index.nearest_within(&pa, config.max_correspondence_distance_m)
+                let j = if *slot == NO_MATCH { previous } else { *slot };
+                let bound_sq = bound_of(&pa, j).min(max_sq);
+                *slot = NO_MATCH;
+                if let Some(nb) = search.nearest_within_sq(&pa, bound_sq)
                     && nb.distance_sq <= max_sq
                 {
+                    *slot = nb.index as u32;
+                    previous = *slot;
                     system.inliers += 1;
                     system.sum_sq_m2 += nb.distance_sq;
-                    if let Some(n) = target_normals.get(nb.index) {
-                        pairs.push((pa, *n));
+                    if let Some(objective) = objective {
+                        objective.linearize(
+                            c * CHUNK + k,
+                            &pa,
+                            nb.index,
+                            &rotation,
+                            config,
+                            &mut system,
+                        );
                     }
-                    objective.linearize(
-                        c * CHUNK + k,
-                        &pa,
-                        nb.index,
-                        &rotation,
-                        config,
-                        &mut system,
-                    );
                 }
             }
-            (system, pairs)
+            system
         })
         .collect();
-    let mut system = System::zero();
-    let mut pairs = Vec::with_capacity(chunks.iter().map(|c| c.1.len()).sum());
-    for (s, p) in chunks {
-        system = system.add(&s);
-        pairs.extend(p);
-    }
-    (system, pairs)
+    chunks.iter().fold(System::zero(), System::add)
 }
 
 /// `δ = −H⁻¹ g` with a tiny Levenberg damping so that unconstrained
 /// directions (degenerate geometry) get a zero step instead of a blow-up.
 fn solve(system: &System) -> Option<Vec6> {
-    let scale = (0..6).map(|i| system.h[(i, i)]).fold(0.0f64, f64::max);
+    let h = system.hessian();
+    let scale = (0..6).map(|i| h[(i, i)]).fold(0.0f64, f64::max);
     if !(scale > 0.0 && scale.is_finite()) {
         return None;
     }
-    let damped = system.h + Mat6::identity() * (1e-9 * scale);
+    let damped = h + Mat6::identity() * (1e-9 * scale);
     let step = damped.cholesky()?.solve(&(-system.g));
     step.iter().all(|x| x.is_finite()).then_some(step)
 }
@@ -269,5 +387,75 @@ fn evaluate(
         },
         information: information_from_pairs(pairs),
         constraint_ratio: ratio,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use f2e_geom::KdTree;
+
+    /// A wavy sheet with its analytic normals, seen from `target_from_source`.
+    fn sheet(target_from_source: &Se3, step_m: f64) -> PointCloud {
+        let (mut points, mut normals) = (Vec::new(), Vec::new());
+        let n = (0.04 / step_m) as usize;
+        for i in 0..n {
+            for j in 0..n {
+                let (x, y) = (i as f64 * step_m - 0.02, j as f64 * step_m - 0.02);
+                let (a, k) = (0.004, 150.0);
+                let z = 0.25 + a * (k * x).sin() * (0.7 * k * y).cos();
+                let dzdx = a * k * (k * x).cos() * (0.7 * k * y).cos();
+                let dzdy = -a * 0.7 * k * (k * x).sin() * (0.7 * k * y).sin();
+                points.push(target_from_source.transform_point(&Vec3::new(x, y, z)));
+                let normal = Vec3::new(-dzdx, -dzdy, 1.0).normalize();
+                normals.push(target_from_source.rotation.matrix() * normal);
+            }
+        }
+        let mut cloud = PointCloud::from_points(points);
+        cloud.normals = Some(normals);
+        cloud
+    }
+
+    /// The grid and the caller's k-d tree give bit-identical results: same
+    /// matches (exact, same tie rule), same sums, so the same loop.
+    #[test]
+    fn grid_and_index_searches_give_identical_results() {
+        let truth = Se3::exp(&Vec6::new(0.002, -0.001, 0.0015, 0.02, -0.03, 0.01));
+        let target = sheet(&Se3::identity(), 0.0008);
+        let source = sheet(&truth.inverse(), 0.001);
+        let tree = KdTree::new(&target.points);
+        let objective = super::super::point_to_plane::objective_for_tests(&target);
+        for (guess, max_dist) in [
+            (Se3::identity(), 0.004),
+            (truth, 0.002),
+            (Se3::identity(), 0.0015),
+        ] {
+            let config = IcpConfig {
+                max_correspondence_distance_m: max_dist,
+                ..Default::default()
+            };
+            let grid = CorrespondenceGrid::new(&target.points, max_dist).expect("grid");
+            let by_grid = run_with(
+                &source,
+                &target,
+                &Search::<KdTree>::Grid(grid),
+                &guess,
+                &objective,
+                &config,
+            );
+            let by_tree = run_with(
+                &source,
+                &target,
+                &Search::Index(&tree),
+                &guess,
+                &objective,
+                &config,
+            );
+            assert_eq!(by_grid, by_tree, "max distance {max_dist}");
+            assert!(
+                by_grid.num_inliers > 100 && by_grid.iterations > 1,
+                "{by_grid:?}"
+            );
+        }
     }
 }

@@ -63,3 +63,12 @@ pub fn icp_point_to_plane_with_index(
         config,
     ))
 }
+
+/// The point-to-plane objective on `target`, for the engine's tests.
+#[cfg(test)]
+pub(super) fn objective_for_tests(target: &PointCloud) -> impl Objective + '_ {
+    PointToPlane {
+        target_points: &target.points,
+        target_normals: target.normals.as_deref().unwrap_or(&[]),
+    }
+}

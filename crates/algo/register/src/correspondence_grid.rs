@@ -1,0 +1,309 @@
+//! The bounded nearest-one query of correspondence search (ICP's loop and
+//! its final evaluation), on a dense uniform grid over the target points.
+//!
+//! Cells are at least as wide as the correspondence distance, so a query
+//! visits at most 3 x 3 x 3 cells, usually 2 x 2 x 2, and skips those whose
+//! box is farther than the best point so far. Points are stored by cell
+//! (compressed-row layout: one offset per cell), so a cell is one
+//! contiguous run. No allocation per query and no tree descent: on
+//! TrueDepth ear clouds (1 mm voxels, 2 mm gate) it is several times faster
+//! than the k-d tree's nearest-one query. Exact: the nearest point within
+//! the bound, ties to the lower index, as `f2e_geom`'s indices and their
+//! brute-force oracle return it.
+
+use f2e_geom::{Neighbor, Vec3};
+
+/// Cells at most per indexed point (plus [`MIN_CELL_BUDGET`]); a grid that
+/// would need more gets wider cells.
+const CELLS_PER_POINT: usize = 16;
+
+/// Cells always allowed, whatever the point count.
+const MIN_CELL_BUDGET: usize = 1 << 16;
+
+/// Growth of the cell edge while the grid is over its budget.
+const CELL_GROWTH: f64 = 1.25;
+
+/// A grid whose occupied cells hold more points than this on average is
+/// not built: the k-d tree is faster when the gate spans many points.
+const MAX_MEAN_OCCUPANCY: f64 = 24.0;
+
+/// Relative slack on the bounds of the visited range and the cell-skip
+/// test (rounding of the cell coordinates).
+const SLACK: f64 = 1e-9;
+
+/// Dense grid over the finite points of a cloud.
+#[derive(Debug)]
+pub(crate) struct CorrespondenceGrid {
+    origin: [f64; 3],
+    cell_m: f64,
+    inv_cell: f64,
+    dims: [usize; 3],
+    /// Cell `c` (x fastest) holds `points[starts[c]..starts[c + 1]]`.
+    starts: Vec<u32>,
+    /// Points in cell order.
+    points: Vec<[f64; 3]>,
+    /// Original index of each point in cell order.
+    indices: Vec<u32>,
+}
+
+impl CorrespondenceGrid {
+    /// Indexes the finite `points` for queries bounded by `max_dist_m`
+    /// (> 0). `None` when there is no finite point, or when the bound spans
+    /// so many points that the k-d tree is the better index.
+    pub(crate) fn new(points: &[Vec3], max_dist_m: f64) -> Option<Self> {
+        // Cell ids and slots are u32.
+        let too_many = points.len() >= u32::MAX as usize / (2 * CELLS_PER_POINT);
+        if !(max_dist_m > 0.0 && max_dist_m.is_finite()) || too_many {
+            return None;
+        }
+        let finite = |p: &&Vec3| p.iter().all(|x| x.is_finite());
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        let mut count = 0usize;
+        for p in points.iter().filter(finite) {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+            count += 1;
+        }
+        if count == 0 {
+            return None;
+        }
+        let budget = CELLS_PER_POINT * count + MIN_CELL_BUDGET;
+        let mut cell_m = max_dist_m;
+        let dims = loop {
+            let dims = [0, 1, 2].map(|k| ((hi[k] - lo[k]) / cell_m) as usize + 1);
+            if dims
+                .iter()
+                .try_fold(1usize, |a, &d| a.checked_mul(d))
+                .is_some_and(|n| n <= budget)
+            {
+                break dims;
+            }
+            cell_m *= CELL_GROWTH;
+        };
+        let inv_cell = 1.0 / cell_m;
+        let cell_of = |p: &Vec3| {
+            let c = |k: usize| (((p[k] - lo[k]) * inv_cell) as i64).clamp(0, dims[k] as i64 - 1);
+            (c(0) + dims[0] as i64 * (c(1) + dims[1] as i64 * c(2))) as u32
+        };
+        // Counting sort by cell; within a cell the original order is kept.
+        let cells: Vec<u32> = points
+            .iter()
+            .map(|p| if finite(&p) { cell_of(p) } else { u32::MAX })
+            .collect();
+        let mut starts = vec![0u32; dims[0] * dims[1] * dims[2] + 1];
+        for &c in cells.iter().filter(|&&c| c != u32::MAX) {
+            starts[c as usize] += 1;
+        }
+        let occupied = starts.iter().filter(|&&n| n > 0).count();
+        if count as f64 > MAX_MEAN_OCCUPANCY * occupied as f64 {
+            return None;
+        }
+        // Running sums: each cell's end; filled from the back, each point
+        // moves its cell's end down to its own slot, so ends become starts.
+        for c in 1..starts.len() {
+            starts[c] += starts[c - 1];
+        }
+        let mut sorted = vec![[0.0; 3]; count];
+        let mut indices = vec![0u32; count];
+        for (i, (p, &c)) in points.iter().zip(&cells).enumerate().rev() {
+            if c != u32::MAX {
+                let slot = &mut starts[c as usize];
+                *slot -= 1;
+                sorted[*slot as usize] = [p.x, p.y, p.z];
+                indices[*slot as usize] = i as u32;
+            }
+        }
+        Some(Self {
+            origin: lo,
+            cell_m,
+            inv_cell,
+            dims,
+            starts,
+            points: sorted,
+            indices,
+        })
+    }
+
+    /// The nearest indexed point at squared distance at most `max_sq` from
+    /// `query`, ties to the lower index; `None` if there is none or the query
+    /// is not finite. Any bound works; one up to the build's visits at most
+    /// 27 cells, a tight one (the last match's distance) far fewer.
+    pub(crate) fn nearest_within_sq(&self, query: &Vec3, max_sq: f64) -> Option<Neighbor> {
+        if !(max_sq >= 0.0) || !query.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        // In grid units (cell edge 1) from here on.
+        let reach = max_sq.sqrt() * (1.0 + SLACK) * self.inv_cell;
+        let u = [0, 1, 2].map(|k| (query[k] - self.origin[k]) * self.inv_cell);
+        // Cell range per axis, clamped to the grid; empty if the ball misses it.
+        let mut range = [(0i64, 0i64); 3];
+        for k in 0..3 {
+            let top = (self.dims[k] - 1) as f64;
+            let (a, b) = (u[k] - reach, u[k] + reach);
+            if b < 0.0 || a >= top + 1.0 {
+                return None;
+            }
+            // Plain comparisons (not f64::max/min, which order NaNs): the
+            // bounds are finite here.
+            let (a, b) = (if a > 0.0 { a } else { 0.0 }, if b < top { b } else { top });
+            range[k] = (a as i64, b as i64);
+        }
+        let cell_sq = self.cell_m * self.cell_m;
+        let gap_sq = |u: f64, c: i64| {
+            // max(c − u, u − (c + 1), 0), branch-free.
+            let c = c as f64;
+            let (below, above) = (c - u, u - (c + 1.0));
+            let d = if below > above { below } else { above };
+            let d = if d > 0.0 { d } else { 0.0 };
+            d * d
+        };
+        // Index u32::MAX loses every tie, so a point at exactly `max_sq` wins.
+        let mut best = (max_sq, u32::MAX);
+        let (nx, ny) = (self.dims[0] as i64, self.dims[1] as i64);
+        for z in range[2].0..=range[2].1 {
+            let gz = gap_sq(u[2], z);
+            for y in range[1].0..=range[1].1 {
+                // Every point of this row is at least this far from the query.
+                if (gz + gap_sq(u[1], y)) * cell_sq > best.0 * (1.0 + SLACK) {
+                    continue;
+                }
+                // The row's cells from x0 to x1 are one contiguous run.
+                let row = (nx * (y + ny * z)) as usize;
+                let s = self.starts[row + range[0].0 as usize] as usize;
+                let e = self.starts[row + range[0].1 as usize + 1] as usize;
+                for (p, &i) in self.points[s..e].iter().zip(&self.indices[s..e]) {
+                    let (dx, dy, dz) = (p[0] - query.x, p[1] - query.y, p[2] - query.z);
+                    let d = dx * dx + dy * dy + dz * dz;
+                    if d < best.0 || (d == best.0 && i < best.1) {
+                        best = (d, i);
+                    }
+                }
+            }
+        }
+        (best.1 != u32::MAX).then_some(Neighbor {
+            index: best.1 as usize,
+            distance_sq: best.0,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use f2e_geom::{BruteForce, NearestNeighbors};
+
+    fn lcg(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// Table-driven clouds: a surface-like random sheet, an integer grid with
+    /// every point twice (exact ties, points exactly at the bound), two far
+    /// clusters, a NaN among them, and 1 and 5 points.
+    fn cases() -> Vec<(&'static str, Vec<Vec3>, f64)> {
+        let mut next = lcg(7);
+        let sheet: Vec<Vec3> = (0..3000)
+            .map(|_| {
+                let (u, v) = (next() * 0.06, next() * 0.06);
+                Vec3::new(u, v, 0.3 + 0.01 * (40.0 * u).sin() + 0.002 * next())
+            })
+            .collect();
+        let mut grid = Vec::new();
+        for i in 0..6 {
+            for j in 0..5 {
+                for k in 0..4 {
+                    grid.push(Vec3::new(i as f64, j as f64, k as f64 * 0.5));
+                }
+            }
+        }
+        let mut doubled = grid.clone();
+        doubled.extend(grid.iter().copied());
+        let mut clusters: Vec<Vec3> = (0..400)
+            .map(|i| {
+                let c = if i % 2 == 0 { 0.0 } else { 5.0 };
+                Vec3::new(c + next(), c + next(), c + next())
+            })
+            .collect();
+        clusters.insert(17, Vec3::new(f64::NAN, 0.0, 0.0));
+        vec![
+            ("sheet", sheet, 0.002),
+            ("doubled grid", doubled, 1.0),
+            ("clusters", clusters, 0.3),
+            ("one", vec![Vec3::new(0.1, 0.2, 0.3)], 0.05),
+            (
+                "five",
+                (0..5)
+                    .map(|i| Vec3::new(i as f64 * 0.01, 0.0, 0.0))
+                    .collect(),
+                0.01,
+            ),
+        ]
+    }
+
+    #[test]
+    fn matches_brute_force_with_ties_to_the_lower_index() {
+        for (name, points, max_dist) in cases() {
+            let grid = CorrespondenceGrid::new(&points, max_dist)
+                .unwrap_or_else(|| panic!("{name}: no grid"));
+            let oracle = BruteForce::new(&points);
+            let finite: Vec<&Vec3> = points.iter().filter(|p| p.x.is_finite()).collect();
+            let mut next = lcg(11);
+            for t in 0..3000 {
+                // Around the stored points (some exactly on them or on the
+                // bound), and anywhere in and around the box.
+                let base = *finite[t % finite.len()];
+                let q = match t % 4 {
+                    0 => base,
+                    1 => base + Vec3::new(max_dist, 0.0, 0.0),
+                    2 => {
+                        base + (Vec3::new(next(), next(), next()) * 2.0 - Vec3::repeat(1.0))
+                            * max_dist
+                    }
+                    _ => {
+                        base + (Vec3::new(next(), next(), next()) * 2.0 - Vec3::repeat(1.0))
+                            * 5.0
+                            * max_dist
+                    }
+                };
+                for d in [max_dist, 0.5 * max_dist] {
+                    let ours = grid.nearest_within_sq(&q, d * d);
+                    let truth = oracle.nearest_within(&q, d);
+                    assert_eq!(ours, truth, "{name}: query {q:?}, bound {d}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn empty_dense_and_non_finite_inputs() {
+        assert!(CorrespondenceGrid::new(&[], 0.01).is_none());
+        assert!(CorrespondenceGrid::new(&[Vec3::new(f64::NAN, 0.0, 0.0)], 0.01).is_none());
+        assert!(CorrespondenceGrid::new(&[Vec3::zeros()], 0.0).is_none());
+        // A gate spanning the whole cloud: the k-d tree is the better index.
+        let blob: Vec<Vec3> = (0..200)
+            .map(|i| Vec3::new(i as f64 * 1e-4, 0.0, 0.0))
+            .collect();
+        assert!(CorrespondenceGrid::new(&blob, 1.0).is_none());
+        let grid = CorrespondenceGrid::new(&[Vec3::zeros()], 0.01).unwrap();
+        assert!(
+            grid.nearest_within_sq(&Vec3::new(f64::NAN, 0.0, 0.0), 1e-4)
+                .is_none()
+        );
+        assert!(
+            grid.nearest_within_sq(&Vec3::new(1e300, 0.0, 0.0), 1e-4)
+                .is_none()
+        );
+        assert!(
+            grid.nearest_within_sq(&Vec3::new(0.02, 0.0, 0.0), 1e-4)
+                .is_none()
+        );
+    }
+}
