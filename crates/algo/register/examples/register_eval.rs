@@ -335,7 +335,7 @@ fn mat4(v: &serde_json::Value) -> Se3 {
 /// its own), iterations and accuracy. `bench/register/open3d_icp.py DIR`
 /// is the Open3D side. `--repeat 0 --cpu-only` runs no ICP at all, so a
 /// profiler's counts of `--repeat 1 --cpu-only` minus those are one ICP run
-/// per pair.
+/// per pair. `--open3d-criteria` drops our step thresholds.
 fn icp_only(args: &[String]) {
     let dir = std::path::PathBuf::from(args.get(1).expect("icp DIR"));
     let repeat: usize = arg(args, "--repeat", 5usize);
@@ -343,7 +343,13 @@ fn icp_only(args: &[String]) {
     let cpu_only = args.iter().any(|a| a == "--cpu-only");
     let ours: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("ours.json")).unwrap()).unwrap();
-    let (_, _, icp_cfg) = bench_params();
+    let (_, _, mut icp_cfg) = bench_params();
+    // `--open3d-criteria`: Open3D's ICPConvergenceCriteria alone (relative
+    // fitness and RMSE, iteration cap), without our step thresholds.
+    if args.iter().any(|a| a == "--open3d-criteria") {
+        icp_cfg.translation_eps_m = 0.0;
+        icp_cfg.rotation_eps_rad = 0.0;
+    }
     let mut cache = std::collections::HashMap::new();
     let (mut t_icp, mut t_all, mut iters, mut ok, mut n) = (0.0, 0.0, 0, 0, 0);
     let (mut rot, mut tra) = (Vec::new(), Vec::new());
