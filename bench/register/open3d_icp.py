@@ -17,20 +17,8 @@ import time
 import numpy as np
 import open3d as o3d
 
-reg = o3d.pipelines.registration
-
-
-def load(d, k):
-    a = np.loadtxt(d / f"cloud_{k}.xyzn")
-    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(a[:, :3]))
-    pcd.normals = o3d.utility.Vector3dVector(a[:, 3:])
-    return pcd
-
-
-def err(T, truth):
-    E = np.linalg.inv(truth) @ T
-    c = np.clip((np.trace(E[:3, :3]) - 1) / 2, -1, 1)
-    return np.degrees(np.arccos(c)), np.linalg.norm(E[:3, 3]) * 1e3
+# The cloud loader and the error measure are open3d_bench.py's (same folder).
+from open3d_bench import err, load, reg
 
 
 def main():
