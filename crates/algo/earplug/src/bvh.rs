@@ -26,16 +26,14 @@ const KNOWN_SLACK: f64 = 1e-6;
 /// Absolute slack on that bound, m.
 const KNOWN_SLACK_M: f64 = 1e-9;
 
-/// A node of the hierarchy; children come after their parent in
-/// [`TriangleBvh::nodes`].
 #[derive(Clone, Debug)]
-pub(crate) struct Node {
-    pub(crate) lo: Vec3,
-    pub(crate) hi: Vec3,
+struct Node {
+    lo: Vec3,
+    hi: Vec3,
     /// Leaf: first triangle slot; inner: index of the left child (right = left + 1).
-    pub(crate) start: u32,
+    start: u32,
     /// Leaf: triangle count; inner: 0.
-    pub(crate) count: u32,
+    count: u32,
 }
 
 /// The closest point on the mesh to a query.
@@ -119,16 +117,6 @@ impl TriangleBvh {
     /// The triangles indexed, in mesh order.
     pub(crate) fn triangles(&self) -> &[[Vec3; 3]] {
         &self.tris
-    }
-
-    /// The nodes, root first, every child after its parent.
-    pub(crate) fn nodes(&self) -> &[Node] {
-        &self.nodes
-    }
-
-    /// The triangle (mesh index) in each leaf slot.
-    pub(crate) fn order(&self) -> &[u32] {
-        &self.order
     }
 
     /// Number of triangles indexed.

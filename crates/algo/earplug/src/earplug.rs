@@ -32,7 +32,6 @@ use crate::sdf_grid::SdfGrid;
 use crate::sign_repair::repair_signs;
 use crate::timing::timed;
 use crate::wall_thickness::{WallThickness, wall_thickness_split};
-use crate::winding_number::WindingNumber;
 
 /// The skin triangles kept are those near the plug's bounds grown by this
 /// many voxels (more than the grid's padding plus its rounding).
@@ -53,12 +52,6 @@ const SIGN_FAR_VOXELS: f64 = 1.0;
 /// it, count as tissue (nearer ones, e.g. at the seams of a surface soup, keep
 /// the boundary vote and the sign repair).
 const BEHIND_HOLE_VOXELS: f64 = 3.0;
-
-/// Past an open boundary of the skin a point counts as air when the skin's
-/// winding number there is below this (the skin faces it: about −0.3 over a
-/// hole in the concha floor); the open canal end gives values near 0, where
-/// the side is unknown and the point counts as tissue.
-const AIR_WINDING_NUMBER: f64 = -0.1;
 
 /// The opened field yields to the raw one within this many voxels.
 const OPENING_SLACK_VOXELS: f64 = 0.3;
@@ -433,20 +426,20 @@ fn build(
     // soup of surface pieces the closest feature's normal can point the wrong
     // way over small pockets, which let the plug through the skin near the
     // canal entrance.
-    // In the band the distance, beyond it only the side, as ±band (so those
-    // samples vote in the sign repair). Queries along a row are bounded by
+    // In the band the distance, beyond it only the side (as -∞ or +∞; the
+    // sign repair treats both as unknown, and the side is the answer for
+    // the samples it leaves unresolved). Queries along a row are bounded by
     // the previous sample's closest point.
-    let winding = timed("skin winding", || WindingNumber::new(&bvh));
     let exact = |p: &Vec3, known: &mut Option<Vec3>| {
         let Some(hit) = bvh.closest_point_near(p, f64::INFINITY, known.as_ref()) else {
             return f64::INFINITY;
         };
         *known = Some(hit.point);
-        let d = conservative_skin_distance_of(&bvh, &winding, p, &hit, voxel);
+        let d = conservative_skin_distance_of(&bvh, p, &hit, voxel);
         if hit.distance_sq <= band_m * band_m {
             d
         } else {
-            band_m.copysign(d)
+            f64::INFINITY.copysign(d)
         }
     };
     let layout_grid = SdfGrid::sample(&lo, &hi, voxel, 2, |_| 0.0)?;
@@ -480,7 +473,7 @@ fn build(
                     return v as f64;
                 }
                 match coarse_side(&coarse.values, i, dims) {
-                    Some(side) => band_m.copysign(side),
+                    Some(side) => f64::INFINITY.copysign(side),
                     None => exact(p, known),
                 }
             },
@@ -488,16 +481,8 @@ fn build(
     });
     tracing::debug!(
         skipped = skin.values.iter().filter(|v| v.is_nan()).count(),
-        in_band = skin
-            .values
-            .iter()
-            .filter(|v| v.abs() < band_m as f32)
-            .count(),
-        beyond_band = skin
-            .values
-            .iter()
-            .filter(|v| v.abs() >= band_m as f32)
-            .count(),
+        in_band = skin.values.iter().filter(|v| v.is_finite()).count(),
+        beyond_band = skin.values.iter().filter(|v| v.is_infinite()).count(),
         "skin samples"
     );
     let repair = timed("skin sign repair", || {
@@ -620,28 +605,20 @@ fn measure(
     (skin_contact, fit_errors, walls)
 }
 
-/// Signed distance to the skin from its closest point `hit`. When that
-/// point is on an open boundary more than [`BEHIND_HOLE_VOXELS`] away, the
-/// closest feature's normal says nothing about the side (behind a hole, past
-/// the canal's unseen end, over a fold the scan did not see): the skin's
-/// winding number decides, and the point counts as air only where the skin
-/// around clearly faces it ([`AIR_WINDING_NUMBER`]); elsewhere it counts as
-/// tissue, so the plug never fills what may be skin. Small pockets this
-/// gets wrong are put right by the sign repair.
+/// Signed distance to the skin from its closest point `hit`, counting a point as tissue
+/// when its closest skin point is on an open boundary more than
+/// [`BEHIND_HOLE_VOXELS`] away: behind a hole (a canal end or a fold the scan did not see) the side
+/// is unknown, and the plug must not fill what may be tissue. Small pockets
+/// this gets wrong in the air are put right by the sign repair.
 fn conservative_skin_distance_of(
     bvh: &TriangleBvh,
-    winding: &WindingNumber,
     p: &Vec3,
     hit: &ClosestHit,
     voxel_m: f64,
 ) -> f64 {
     let d = hit.distance_sq.sqrt();
     if bvh.on_boundary(hit) && d > BEHIND_HOLE_VOXELS * voxel_m {
-        return if winding.at(p) < AIR_WINDING_NUMBER {
-            d
-        } else {
-            -d
-        };
+        return -d;
     }
     bvh.signed_distance_of(p, hit)
 }

@@ -21,7 +21,6 @@
 //! | [`orientation`] | [`orientation::orient_consistently`]: repairs wrongly wound triangles of the ear model |
 //! | [`primitives`] | capsule, cylinder, box and half-space distances |
 //! | [`wall_thickness`] | inward ray-cast wall thickness |
-//! | [`winding_number`] | [`winding_number::WindingNumber`]: fast generalized winding numbers (which side of an open, holed surface) |
 //! | [`error`] | [`EarplugError`] |
 #![deny(missing_docs)]
 
@@ -42,7 +41,6 @@ pub mod sdf_grid;
 pub mod sign_repair;
 mod timing;
 pub mod wall_thickness;
-pub mod winding_number;
 
 pub use anatomy::{EarAnatomy, EarHint, detect_anatomy};
 pub use bvh::TriangleBvh;
