@@ -64,8 +64,13 @@ pub struct TsdfDerived {
 pub(crate) const BLOCK_EDGE: usize = 8;
 /// Voxels per block.
 pub(crate) const BLOCK_VOXELS: usize = BLOCK_EDGE * BLOCK_EDGE * BLOCK_EDGE;
-/// Derived truncation in voxels when `truncation_m` is `None`.
-const DEFAULT_TRUNCATION_VOXELS: f64 = 4.0;
+/// Derived truncation in voxels when `truncation_m` is `None`. Three, not
+/// four: a wider band lets rays that pass the canal's rim into the canal
+/// carve its walls, so the fused canal comes out wider than the skin (at
+/// 0.5 mm voxels, true poses, the demo scan: canal vertices more than
+/// 0.5 mm inside the true skin 9.4 % with four voxels, 6.5 % with three;
+/// ear Chamfer 0.117 -> 0.101 mm there and 0.077 -> 0.072 mm on S08_L_R).
+const DEFAULT_TRUNCATION_VOXELS: f64 = 3.0;
 /// The derived truncation never drops below this (3σ of the depth noise at
 /// 0.3 m for σ_z = 0.0055 z²).
 const MIN_DERIVED_TRUNCATION_M: f64 = 0.0015;
