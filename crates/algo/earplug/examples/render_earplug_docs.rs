@@ -4,7 +4,7 @@
 //!
 //! ```sh
 //! # on the reconstructed ear of `fit2ear demo --out /tmp/demo-ep` (sim01, right ear):
-//! cargo run --release -p f2e_earplug --example render_docs -- \
+//! cargo run --release -p f2e_earplug --example render_earplug_docs -- \
 //!     --ear /tmp/demo-ep/result/ear.ply --subject 1 --side R --out /tmp/ep-docs \
 //!     --trajectories /tmp/demo-ep/result/trajectory.tum /tmp/demo-ep/sim01_R_R_F/groundtruth/trajectory.tum
 //! # without --ear: the simulator's true surface of that ear
