@@ -39,7 +39,7 @@ pub struct ReconstructSummary {
     pub surface_triangles: usize,
     /// The ear model's statistics and checks.
     pub ear: serde_json::Value,
-    /// The earplug's measurements and checks, or `{"error": ...}`.
+    /// The earplug's measurements and checks (null without a plug).
     pub earplug: serde_json::Value,
     /// Why no earplug was written, when it could not be built. Everything
     /// before it (trajectory, ear model, report) is written all the same, so
@@ -291,10 +291,7 @@ pub fn reconstruct(
         surface_vertices: fused.vertices.len(),
         surface_triangles: fused.triangles.len(),
         ear: serde_json::to_value(&ear.report).unwrap_or(serde_json::Value::Null),
-        earplug: match (&plug, &earplug_error) {
-            (Some(p), _) => earplug_json(p),
-            (None, e) => serde_json::json!({ "error": e }),
-        },
+        earplug: plug.as_ref().map_or(serde_json::Value::Null, earplug_json),
         earplug_error,
         mould: mould.as_ref().map(mould_json),
         eval,
