@@ -53,7 +53,7 @@ fn one(rec: &Path, out: &Path, config: &f2e_pipeline::Config, force: bool) -> Ro
         && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
     {
         let status = match v.get("earplug_error").and_then(|e| e.as_str()) {
-            Some(e) => format!("failed (cached): {e}").replace(['\n', ','], " "),
+            Some(e) => format!("failed (cached): no earplug: {e}").replace(['\n', ','], " "),
             None => "ok (cached)".into(),
         };
         return Row {
