@@ -2,7 +2,12 @@
 //!
 //! The ear model is an open surface with normals from skin into air. Steps:
 //! 1. a rough frame: the hint, or the area-weighted centroid and mean normal;
-//! 2. the deepest point (along -outward) near the centre is inside the canal;
+//! 2. the deepest point (along -outward) near the centre is inside the canal
+//!    when the outward is right; as it is rough, the deepest points under
+//!    the outward tilted by 15 and 30 degrees in 8 azimuths are tried too,
+//!    and the most canal-like track (longest narrow tube, near the centre)
+//!    wins; of the tracks that reach its canal, the one seeded closest to the
+//!    rough outward is measured (oblique slices misplace the entrance);
 //! 3. the canal: 1 mm slices along the axis, outward from the deepest point;
 //!    while a slice is a narrow ring it is canal; its centroids give the axis
 //!    (line fit) and their radii the canal radius; the first slice that widens
@@ -68,6 +73,21 @@ const RIM_QUANTILE: f64 = 0.35;
 const MIN_CONCHA_DEPTH_M: f64 = 2.5e-3;
 /// Largest accepted concha radius, m.
 const MAX_CONCHA_RADIUS_M: f64 = 14e-3;
+/// Tilts of the multi-start outward candidates from the rough outward, degrees.
+const SEED_TILTS_DEG: [f64; 2] = [15.0, 30.0];
+/// Azimuths per tilt of the multi-start outward candidates.
+const SEED_AZIMUTHS: usize = 8;
+/// Median canal radii outside this range are not a canal (adult canals are
+/// 5-10 mm across, ~8 mm at the first bend, `domain-facts.md` §5), m.
+const CANAL_MIN_RADIUS_M: f64 = 1.2e-3;
+/// See [`CANAL_MIN_RADIUS_M`].
+const CANAL_PLAUSIBLE_RADIUS_M: f64 = 7e-3;
+/// Seen canal depth beyond this does not make a track more canal-like, m.
+const CANAL_SCORE_DEPTH_CAP_M: f64 = 12e-3;
+/// Tracks whose entrances are closer than this found the same canal, m.
+const SAME_CANAL_M: f64 = 5e-3;
+/// Score lost per metre of entrance distance from the centre, across the outward.
+const OFF_CENTRE_PENALTY: f64 = 0.25;
 
 /// Finds the canal entrance and axis and the concha of `ear` (metres, normals
 /// skin to air). Without a hint the centroid and mean normal stand in.
@@ -86,26 +106,110 @@ pub fn detect_anatomy(
     let near: Vec<usize> = (0..ear.vertices.len())
         .filter(|&i| (ear.vertices[i] - center).norm() < SEARCH_RADIUS_M)
         .collect();
-    let height = |p: &Vec3| (p - center).dot(&outward);
-    let lateral = |p: &Vec3| ((p - center) - outward * height(p)).norm();
-    let deepest = near
-        .iter()
-        .copied()
-        .filter(|&i| lateral(&ear.vertices[i]) < CANAL_SEARCH_M)
-        .min_by(|&a, &b| height(&ear.vertices[a]).total_cmp(&height(&ear.vertices[b])))
-        .ok_or_else(|| EarplugError::AnatomyNotFound("no surface near the ear centre".into()))?;
     let points: Vec<Vec3> = near.iter().map(|&i| ear.vertices[i]).collect();
-    let canal = fit_canal(&points, &ear.vertices[deepest], &outward)?;
-    let concha = fit_concha(ear, &canal, &outward, deepest)?;
-    Ok(EarAnatomy {
-        canal_entrance: canal.entrance,
-        canal_axis: canal.axis,
-        canal_radius_m: canal.radius_m,
-        canal_seen_depth_m: canal.seen_depth_m,
-        concha_center: concha.0,
-        concha_radius_m: concha.1,
-        outward,
-    })
+    // Multi-start: the deepest point under the rough outward is in the canal
+    // only if the outward is close; under a tilted one it may be a crevice or
+    // the canal's far wall. Each candidate outward gives a deepest point and a
+    // canal track; the most canal-like track wins.
+    // (score, canal, deepest vertex, seed rank: 0 is the rough outward,
+    // larger ranks are tilted further).
+    let mut tracks: Vec<(f64, Canal, usize, usize)> = Vec::new();
+    let mut tried = Vec::new();
+    let mut first_error = None;
+    for (rank, seed_outward) in seed_directions(&outward).into_iter().enumerate() {
+        let height = |p: &Vec3| (p - center).dot(&seed_outward);
+        let lateral = |p: &Vec3| ((p - center) - seed_outward * height(p)).norm();
+        let Some(deepest) = near
+            .iter()
+            .copied()
+            .filter(|&i| lateral(&ear.vertices[i]) < CANAL_SEARCH_M)
+            .min_by(|&a, &b| height(&ear.vertices[a]).total_cmp(&height(&ear.vertices[b])))
+        else {
+            continue;
+        };
+        if tried.contains(&deepest) {
+            continue;
+        }
+        tried.push(deepest);
+        match fit_canal(&points, &ear.vertices[deepest], &seed_outward) {
+            Ok(canal) => {
+                let score = canal_score(&canal, &center, &outward);
+                if score.is_finite() {
+                    tracks.push((score, canal, deepest, rank));
+                }
+            }
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    if tried.is_empty() {
+        return Err(EarplugError::AnatomyNotFound(
+            "no surface near the ear centre".into(),
+        ));
+    }
+    tracks.sort_by(|a, b| b.0.total_cmp(&a.0));
+    // Slices across a tilted seed cut the canal obliquely and misplace where
+    // it widens: of the tracks that found the winner's canal, the one seeded
+    // closest to the rough outward measures it.
+    if let Some(winner) = tracks.first().map(|t| t.1.entrance)
+        && let Some(best) = (0..tracks.len())
+            .filter(|&k| (tracks[k].1.entrance - winner).norm() < SAME_CANAL_M)
+            .min_by_key(|&k| tracks[k].3)
+    {
+        let chosen = tracks.remove(best);
+        tracks.insert(0, chosen);
+    }
+    let mut concha_error = None;
+    for (_, canal, deepest, _) in &tracks {
+        match fit_concha(ear, canal, &outward, *deepest) {
+            Ok(concha) => {
+                return Ok(EarAnatomy {
+                    canal_entrance: canal.entrance,
+                    canal_axis: canal.axis,
+                    canal_radius_m: canal.radius_m,
+                    canal_seen_depth_m: canal.seen_depth_m,
+                    concha_center: concha.0,
+                    concha_radius_m: concha.1,
+                    outward,
+                });
+            }
+            Err(e) => {
+                concha_error.get_or_insert(e);
+            }
+        }
+    }
+    Err(concha_error.or(first_error).unwrap_or_else(|| {
+        EarplugError::AnatomyNotFound("no canal-like track near the ear centre".into())
+    }))
+}
+
+/// The rough outward and the directions tilted from it by [`SEED_TILTS_DEG`]
+/// in [`SEED_AZIMUTHS`] azimuths: where the deepest point under each is
+/// sought.
+fn seed_directions(outward: &Vec3) -> Vec<Vec3> {
+    let (e1, e2) = orthonormal_pair(outward);
+    let mut dirs = vec![*outward];
+    for tilt_deg in SEED_TILTS_DEG {
+        let (s, c) = tilt_deg.to_radians().sin_cos();
+        for k in 0..SEED_AZIMUTHS {
+            let (sa, ca) = (k as f64 * std::f64::consts::TAU / SEED_AZIMUTHS as f64).sin_cos();
+            dirs.push(*outward * c + (e1 * ca + e2 * sa) * s);
+        }
+    }
+    dirs
+}
+
+/// How canal-like a track is (larger is better; not finite when it cannot
+/// be a canal): the length of narrow tube seen, less a penalty for the
+/// entrance's distance from the centre across the outward.
+fn canal_score(canal: &Canal, center: &Vec3, outward: &Vec3) -> f64 {
+    if !(CANAL_MIN_RADIUS_M..=CANAL_PLAUSIBLE_RADIUS_M).contains(&canal.radius_m) {
+        return f64::NEG_INFINITY;
+    }
+    let rel = canal.entrance - center;
+    let off_axis = (rel - outward * rel.dot(outward)).norm();
+    canal.seen_depth_m.min(CANAL_SCORE_DEPTH_CAP_M) - OFF_CENTRE_PENALTY * off_axis
 }
 
 fn rough_frame(ear: &TriangleMesh, hint: Option<&EarHint>) -> Result<(Vec3, Vec3), EarplugError> {

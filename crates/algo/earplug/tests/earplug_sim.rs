@@ -14,7 +14,7 @@
 mod sim_ear;
 
 use f2e_earplug::orientation::orient_consistently;
-use f2e_earplug::{EarplugConfig, TriangleBvh, build_earplug, check_mesh, detect_anatomy};
+use f2e_earplug::{EarHint, EarplugConfig, TriangleBvh, build_earplug, check_mesh, detect_anatomy};
 use f2e_io::Side;
 use sim_ear::SimEar;
 
@@ -101,6 +101,37 @@ fn closed_form_side_test_matches_the_landmarks() {
     assert!(ear.in_tissue(&(lm.ear_center - lm.ear_outward * 0.015 + lm.ear_up * 0.012)));
 }
 
+/// A phone-derived hint is rough: the outward may be tilted by tens of
+/// degrees and the centre off by most of a concha. Under such a tilt the
+/// deepest point along the given outward is no longer in the canal (with a
+/// single start, "tilt forward" tracked a crevice 32 mm away on this ear).
+#[test]
+fn anatomy_survives_a_tilted_offset_hint() {
+    let ear = sim_ear::sim_ear(2, Side::Left, false);
+    let lm = ear.scene.landmarks;
+    let tilt = 25f64.to_radians().tan();
+    for (name, dir) in [
+        ("up", lm.ear_up),
+        ("down", -lm.ear_up),
+        ("forward", lm.ear_forward),
+        ("back", -lm.ear_forward),
+    ] {
+        let hint = EarHint {
+            ear_center: lm.ear_center - dir * 0.008,
+            outward: (lm.ear_outward + dir * tilt).normalize(),
+        };
+        let a = detect_anatomy(&ear.mesh, Some(&hint)).unwrap();
+        let entrance_err = (a.canal_entrance - lm.canal_entrance).norm();
+        let angle = a.canal_axis.dot(&lm.canal_axis).clamp(-1.0, 1.0).acos();
+        assert!(
+            entrance_err < 3e-3 && angle < 20f64.to_radians(),
+            "tilt {name}: entrance off by {:.2} mm, axis by {:.1} deg",
+            entrance_err * 1e3,
+            angle.to_degrees()
+        );
+    }
+}
+
 #[test]
 #[ignore = "all 24 ears: about 2 minutes in release on 2 cores; run with --ignored"]
 fn earplug_on_all_simulated_ears() {
@@ -113,8 +144,10 @@ fn earplug_on_all_simulated_ears() {
             penetration = penetration.max(r.1);
             // Anatomy is printed, not asserted here: the detector's entrance
             // (where the canal widens) and axis (a straight fit of the bent
-            // canal) differ from the simulator's landmarks by up to 3.5 mm
-            // and 32 degrees on sim01 L.
+            // canal) differ from the simulator's landmarks by up to 1.8 mm
+            // and 16 degrees with this rough hint (3.4 mm and 28 degrees on
+            // S09 L without a hint;
+            // `--example anatomy_robustness` prints them all).
         }
     }
     eprintln!(

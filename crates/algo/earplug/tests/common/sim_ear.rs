@@ -22,7 +22,7 @@ pub const CROP_M: f64 = 0.045;
 
 /// One simulated ear: the true surface (cropped), the closed-form geometry, landmarks.
 pub struct SimEar {
-    /// Label like `sim02 L`.
+    /// Label like `S02 L`.
     pub label: String,
     /// The true surface around the ear, world frame, metres.
     pub mesh: TriangleMesh,
@@ -36,10 +36,12 @@ pub struct SimEar {
     helix: Vec<(Vec3, f64)>,
 }
 
-/// The ear of `subject` (1-based, `simNN`) on `side`; card and capture do not change it.
+/// The ear of `subject` (1-based, labelled `SNN` as `fit2ear simulate-dataset`
+/// names its subjects, so these are the dataset's ears) on `side`; card and
+/// capture do not change it.
 pub fn sim_ear(subject: usize, side: Side, card: bool) -> SimEar {
     let cfg = SimConfig {
-        subject: format!("sim{subject:02}"),
+        subject: format!("S{subject:02}"),
         side,
         feature_card: card,
         ..SimConfig::default()
@@ -64,7 +66,7 @@ pub fn sim_ear(subject: usize, side: Side, card: bool) -> SimEar {
     let helix = geom.helix_centerline(800);
     SimEar {
         label: format!(
-            "sim{subject:02} {}",
+            "S{subject:02} {}",
             if side == Side::Left { "L" } else { "R" }
         ),
         mesh,
