@@ -3,7 +3,7 @@
 //! measure it against the true surface inside the 25 mm ear ball
 //! (completeness on the part the cameras saw). Prints a markdown table and
 //! writes rendered views to `docs/surface/`:
-//! `cargo run --release -p f2e_surface --example sim_ear -- [seeds] [--card] [--voxel-mm 0.5] [--png]`.
+//! `cargo run --release -p f2e_surface --example sim_ear -- [seeds] [--card] [--voxel-mm 0.5] [--carve-guard 0] [--png]`.
 
 use f2e_geom::{PinholeCamera, Se3, Vec3};
 use f2e_sim::{SimConfig, simulate_in_memory};
@@ -23,9 +23,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .and_then(|i| args.get(i + 1))
         .and_then(|v| v.parse().ok())
         .unwrap_or(0.5);
+    let guard_at = args.iter().position(|a| a == "--carve-guard");
+    let carve_guard_px: u32 = guard_at
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(TsdfConfig::default().carve_guard_px);
     let seeds: Vec<u64> = args
         .iter()
-        .filter_map(|a| a.parse().ok())
+        .enumerate()
+        .filter(|(i, _)| guard_at.is_none_or(|g| *i != g + 1))
+        .filter_map(|(_, a)| a.parse().ok())
         .filter(|s| *s as f64 != voxel_mm)
         .collect();
     let seeds = if seeds.is_empty() { vec![1] } else { seeds };
@@ -41,6 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (rec, truth) = simulate_in_memory(&config)?;
         let tsdf = TsdfConfig {
             voxel_size_m: voxel_mm * 1e-3,
+            carve_guard_px,
             ..TsdfConfig::default()
         };
         let mut volume = TsdfVolume::new(&tsdf)?;

@@ -32,6 +32,19 @@ pub struct TsdfConfig {
     pub min_extract_weight: f32,
     /// Fuse the RGB image into voxel colours when one is given.
     pub integrate_color: bool,
+    /// Occlusion guard of free-space carving, pixels. A voxel in front of
+    /// its reading (more than the truncation) is carved as free space only
+    /// if every valid reading within this many pixels of its projection is
+    /// also beyond it. At a depth edge, such as the rim of the ear canal, a
+    /// voxel just inside the skin can project onto a pixel that sees past
+    /// the rim; without the guard it is carved and the canal comes out
+    /// wider than the skin. 0 disables the guard (Open3D's behaviour).
+    /// Default 1: on five simulated recordings (robot and hand, with and
+    /// without the card) it lowered the earplug's deepest penetration of the
+    /// true skin in four (e.g. 1.42 to 0.94 mm on S08 L) at the cost of
+    /// 0-11 % ear Chamfer (still about half the 0.15 mm target); 2 carves
+    /// too little to clean flying pixels and penetrated deeper again.
+    pub carve_guard_px: u32,
 }
 
 impl Default for TsdfConfig {
@@ -47,6 +60,7 @@ impl Default for TsdfConfig {
             max_weight: 1.0e4,
             min_extract_weight: 0.5,
             integrate_color: true,
+            carve_guard_px: 1,
         }
     }
 }
@@ -120,6 +134,12 @@ impl TsdfConfig {
             return bad(format!(
                 "max_weight must be positive and min_extract_weight non-negative, got {} and {}",
                 self.max_weight, self.min_extract_weight
+            ));
+        }
+        if self.carve_guard_px > 16 {
+            return bad(format!(
+                "carve_guard_px must be at most 16, got {}",
+                self.carve_guard_px
             ));
         }
         Ok(TsdfDerived {

@@ -91,6 +91,52 @@ fn pixel_weights(
     (weights, max_depth)
 }
 
+/// Per pixel, the nearest valid depth within `radius` pixels (a square
+/// window; `INFINITY` where there is none): what the occlusion guard of
+/// free-space carving compares a voxel's depth with. A separable min filter.
+fn nearest_depth_around(
+    volume: &TsdfVolume,
+    depth_m: &[f32],
+    width: usize,
+    height: usize,
+    radius: usize,
+) -> Vec<f32> {
+    let cfg = &volume.config;
+    let (zmin, zmax) = (cfg.min_depth_m as f32, cfg.max_depth_m as f32);
+    let valid = |z: f32| {
+        if z.is_finite() && z >= zmin && z <= zmax {
+            z
+        } else {
+            f32::INFINITY
+        }
+    };
+    let mut rows = vec![f32::INFINITY; width * height];
+    rows.par_chunks_mut(width.max(1))
+        .enumerate()
+        .for_each(|(r, out)| {
+            let line = &depth_m[r * width..(r + 1) * width];
+            for (c, o) in out.iter_mut().enumerate() {
+                let (a, b) = (c.saturating_sub(radius), (c + radius).min(width - 1));
+                *o = line[a..=b]
+                    .iter()
+                    .fold(f32::INFINITY, |m, &z| m.min(valid(z)));
+            }
+        });
+    let mut out = vec![f32::INFINITY; width * height];
+    out.par_chunks_mut(width.max(1))
+        .enumerate()
+        .for_each(|(r, o)| {
+            let (a, b) = (r.saturating_sub(radius), (r + radius).min(height - 1));
+            for line in a..=b {
+                let src = &rows[line * width..(line + 1) * width];
+                for (d, &s) in o.iter_mut().zip(src) {
+                    *d = d.min(s);
+                }
+            }
+        });
+    out
+}
+
 impl TsdfVolume {
     /// Fuses one depth frame seen from `world_from_camera`.
     ///
@@ -142,11 +188,19 @@ impl TsdfVolume {
         }
         let touched =
             self.allocate_blocks(depth_m, &weights, w, camera, world_from_camera, max_depth_m)?;
-        // One cache line fetch per voxel: (depth, weight) side by side.
-        let readings: Vec<[f32; 2]> = depth_m
+        let guard = self.config.carve_guard_px as usize;
+        let nearest = if guard > 0 {
+            nearest_depth_around(self, depth_m, w, h, guard)
+        } else {
+            vec![f32::INFINITY; w * h]
+        };
+        // One cache line fetch per voxel: (depth, weight, nearest depth
+        // around) side by side.
+        let readings: Vec<[f32; 3]> = depth_m
             .iter()
             .zip(&weights)
-            .map(|(&d, &w)| [d, w])
+            .zip(&nearest)
+            .map(|((&d, &w), &n)| [d, w, n])
             .collect();
         self.update_blocks(&touched, &readings, camera, world_from_camera, rgb);
         self.frames_integrated += 1;
@@ -231,7 +285,7 @@ impl TsdfVolume {
     fn update_blocks(
         &mut self,
         touched: &[u32],
-        readings: &[[f32; 2]],
+        readings: &[[f32; 3]],
         camera: &PinholeCamera,
         world_from_camera: &Se3,
         rgb: Option<(&[u8], u32, u32)>,
@@ -322,8 +376,9 @@ struct FrameProjection<'a> {
     width: usize,
     trunc: f32,
     max_weight: f32,
-    /// (depth, weight) per pixel; weight 0 = no reading.
-    readings: &'a [[f32; 2]],
+    /// (depth, weight, nearest valid depth within the carve guard) per
+    /// pixel; weight 0 = no reading.
+    readings: &'a [[f32; 3]],
 }
 
 impl FrameProjection<'_> {
@@ -374,13 +429,16 @@ impl FrameProjection<'_> {
                 // Pass 2, the reading and the running average.
                 for x in 0..BLOCK_EDGE {
                     let v = x + BLOCK_EDGE * (y + BLOCK_EDGE * z);
-                    let [depth, wr] = self.readings[pixel[x].min(last)];
+                    let [depth, wr, nearest] = self.readings[pixel[x].min(last)];
                     let sdf = depth - depth_z[x];
+                    // Free space only where no reading around is in front.
+                    let carve = (sdf <= self.trunc) | (nearest - depth_z[x] > self.trunc);
                     let w_old = weight[v];
                     let w_new = (w_old + wr).min(self.max_weight);
                     let wr_eff = w_new - w_old;
                     // NaN depth has weight 0, so `wr > 0` also rules it out.
-                    let update = inside[x] & (wr > 0.0) & (sdf >= -self.trunc) & (wr_eff > 0.0);
+                    let update =
+                        inside[x] & (wr > 0.0) & (sdf >= -self.trunc) & (wr_eff > 0.0) & carve;
                     let reading = (sdf / self.trunc).min(1.0);
                     let mixed = (tsdf[v] * w_old + reading * wr_eff) / w_new;
                     tsdf[v] = if update { mixed } else { tsdf[v] };

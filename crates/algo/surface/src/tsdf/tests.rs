@@ -239,3 +239,63 @@ fn config_defaults_round_trip_and_reject_unknown_fields() {
     assert_eq!(cfg.max_depth_m, TsdfConfig::default().max_depth_m);
     assert!(serde_json::from_str::<TsdfConfig>(r#"{"voxel": 1}"#).is_err());
 }
+
+/// Inward error of a ball fused in front of a wall from a cap of views, with
+/// the given carve guard: (99th percentile of how far ball vertices lie
+/// inside the ball, mean absolute error), metres.
+fn ball_before_wall_inward_error(carve_guard_px: u32) -> (f64, f64) {
+    let center = Vec3::new(0.0007, -0.0013, 0.0021);
+    let radius = 0.008;
+    let axis = Vec3::new(0.3, -0.2, 1.0).normalize();
+    // A wall 22 mm behind the back of the ball: every silhouette of the
+    // ball is a depth edge, as the canal's rim is.
+    let wall = (center - axis * (1.0 + 0.03), 1.0);
+    let cam = camera(640);
+    let config = TsdfConfig {
+        voxel_size_m: 0.0005,
+        carve_guard_px,
+        ..TsdfConfig::default()
+    };
+    let mut volume = TsdfVolume::new(&config).unwrap();
+    for pose in cap_cameras(center, axis, 0.25, 0.9, 16) {
+        let depth = render_spheres(&cam, &pose, &[(center, radius), wall]);
+        volume
+            .integrate(&depth, cam.width, cam.height, &cam, &pose, None)
+            .unwrap();
+    }
+    let mesh = volume.extract_mesh();
+    let mut inward: Vec<f64> = mesh
+        .vertices
+        .iter()
+        .filter(|p| (*p - center).norm() < radius + 0.004)
+        .map(|p| radius - (p - center).norm())
+        .collect();
+    assert!(inward.len() > 1000, "{} ball vertices", inward.len());
+    let mean_abs = inward.iter().map(|e| e.abs()).sum::<f64>() / inward.len() as f64;
+    inward.sort_by(f64::total_cmp);
+    (inward[inward.len() * 99 / 100], mean_abs)
+}
+
+#[test]
+fn the_carve_guard_keeps_rays_past_a_silhouette_from_eroding_the_object() {
+    let (p99_open3d, mean_open3d) = ball_before_wall_inward_error(0);
+    let (p99_guard, mean_guard) = ball_before_wall_inward_error(1);
+    eprintln!(
+        "ball before a wall, inward p99 / mean |error|: guard 0 {:.3} / {:.3} mm, guard 1 {:.3} / {:.3} mm",
+        p99_open3d * 1e3,
+        mean_open3d * 1e3,
+        p99_guard * 1e3,
+        mean_guard * 1e3
+    );
+    assert!(p99_guard < 0.7 * p99_open3d);
+    assert!(mean_guard < mean_open3d);
+}
+
+#[test]
+fn a_carve_guard_beyond_16_pixels_is_rejected() {
+    let config = TsdfConfig {
+        carve_guard_px: 17,
+        ..TsdfConfig::default()
+    };
+    assert!(TsdfVolume::new(&config).is_err());
+}
