@@ -82,6 +82,9 @@ const SEED_AZIMUTHS: usize = 8;
 const CANAL_MIN_RADIUS_M: f64 = 1.2e-3;
 /// See [`CANAL_MIN_RADIUS_M`].
 const CANAL_PLAUSIBLE_RADIUS_M: f64 = 7e-3;
+/// Tracks whose slabs hold skin in fewer of the azimuth sectors than this
+/// share (median) are creases or sheets, not a tube.
+const CANAL_MIN_RING_COVERAGE: f64 = 0.6;
 /// Seen canal depth beyond this does not make a track more canal-like, m.
 const CANAL_SCORE_DEPTH_CAP_M: f64 = 12e-3;
 /// Tracks whose entrances are closer than this found the same canal, m.
@@ -204,7 +207,9 @@ fn seed_directions(outward: &Vec3) -> Vec<Vec3> {
 /// be a canal): the length of narrow tube seen, less a penalty for the
 /// entrance's distance from the centre across the outward.
 fn canal_score(canal: &Canal, center: &Vec3, outward: &Vec3) -> f64 {
-    if !(CANAL_MIN_RADIUS_M..=CANAL_PLAUSIBLE_RADIUS_M).contains(&canal.radius_m) {
+    if !(CANAL_MIN_RADIUS_M..=CANAL_PLAUSIBLE_RADIUS_M).contains(&canal.radius_m)
+        || canal.ring_coverage < CANAL_MIN_RING_COVERAGE
+    {
         return f64::NEG_INFINITY;
     }
     let rel = canal.entrance - center;
@@ -246,6 +251,10 @@ struct Canal {
     axis: Vec3,
     radius_m: f64,
     seen_depth_m: f64,
+    /// Median over the canal slabs of the share of [`RING_SECTORS`] azimuth
+    /// sectors around the track that hold skin: near 1 for a tube, at most
+    /// about a half for a crease or a sheet.
+    ring_coverage: f64,
 }
 
 /// One slab across the canal: centroid and radius statistics.
@@ -253,11 +262,19 @@ struct Slab {
     centroid: Vec3,
     median_radius_m: f64,
     p80_radius_m: f64,
+    /// Share of the [`RING_SECTORS`] azimuth sectors around the slab centre
+    /// that hold points.
+    coverage: f64,
 }
+
+/// Azimuth sectors of the ring-coverage test of a canal slab.
+const RING_SECTORS: usize = 8;
 
 /// The slab of `points` of thickness [`SLICE_M`] centred at `center` across `dir`.
 fn slab(points: &[Vec3], center: &Vec3, dir: &Vec3) -> Option<Slab> {
     let (mut sum, mut radii) = (Vec3::zeros(), Vec::new());
+    let (e1, e2) = orthonormal_pair(dir);
+    let mut sectors = [0usize; RING_SECTORS];
     for p in points {
         let rel = p - center;
         let along = rel.dot(dir);
@@ -268,16 +285,24 @@ fn slab(points: &[Vec3], center: &Vec3, dir: &Vec3) -> Option<Slab> {
         if r < CANAL_MAX_RADIUS_M {
             sum += p;
             radii.push(r);
+            let azimuth = rel.dot(&e2).atan2(rel.dot(&e1)) + std::f64::consts::PI;
+            let k = (azimuth / std::f64::consts::TAU * RING_SECTORS as f64) as usize;
+            sectors[k.min(RING_SECTORS - 1)] += 1;
         }
     }
     if radii.len() < 6 {
         return None;
     }
+    // A sector counts when it holds a fiftieth of the slab: stray points
+    // of a crease do not make a ring.
+    let min_count = (radii.len() / 50).max(1);
+    let coverage = sectors.iter().filter(|&&c| c >= min_count).count() as f64 / RING_SECTORS as f64;
     radii.sort_by(f64::total_cmp);
     Some(Slab {
         centroid: sum / radii.len() as f64,
         median_radius_m: radii[radii.len() / 2],
         p80_radius_m: radii[radii.len() * 4 / 5],
+        coverage,
     })
 }
 
@@ -298,6 +323,7 @@ fn fit_canal(points: &[Vec3], tip: &Vec3, outward: &Vec3) -> Result<Canal, Earpl
     let mut dir = *outward;
     let mut line = vec![center];
     let mut radii: Vec<f64> = Vec::new();
+    let mut coverages: Vec<f64> = Vec::new();
     let max_steps = (2.0 * CANAL_SEARCH_M / SLICE_M) as usize;
     let mut entrance = None;
     for step in 0..max_steps {
@@ -316,6 +342,7 @@ fn fit_canal(points: &[Vec3], tip: &Vec3, outward: &Vec3) -> Result<Canal, Earpl
         }
         if step >= SKIP_DEEP_SLICES {
             radii.push(sl.median_radius_m);
+            coverages.push(sl.coverage);
         }
         // Re-centre within the slab plane, then update the direction smoothly.
         let rel = sl.centroid - guess;
@@ -355,11 +382,13 @@ fn fit_canal(points: &[Vec3], tip: &Vec3, outward: &Vec3) -> Result<Canal, Earpl
         .try_normalize(1e-9)
         .unwrap_or(-outward);
     radii.sort_by(f64::total_cmp);
+    coverages.sort_by(f64::total_cmp);
     Ok(Canal {
         entrance,
         axis,
         radius_m: radii[radii.len() / 2],
         seen_depth_m: seen + SKIP_DEEP_SLICES as f64 * SLICE_M,
+        ring_coverage: coverages[coverages.len() / 2],
     })
 }
 
@@ -455,4 +484,40 @@ pub(crate) fn orthonormal_pair(n: &Vec3) -> (Vec3, Vec3) {
     let e1 = n.cross(&helper).normalize();
     let e2 = n.cross(&e1);
     (e1, e2)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// A flat 19 mm sheet: under a tilted seed its deepest point is an
+    /// edge, and slabs across the tilt cut it in a strip, never a ring.
+    #[test]
+    fn a_flat_sheet_has_no_canal() {
+        let n = 20;
+        let vertices: Vec<Vec3> = (0..n * n)
+            .map(|i| Vec3::new((i % n) as f64, (i / n) as f64, 0.0) * 1e-3)
+            .collect();
+        let mut triangles = Vec::new();
+        for y in 0..n - 1 {
+            for x in 0..n - 1 {
+                let i = (x + n * y) as u32;
+                let n = n as u32;
+                triangles.push([i, i + 1, i + n + 1]);
+                triangles.push([i, i + n + 1, i + n]);
+            }
+        }
+        let sheet = TriangleMesh::new(vertices, triangles);
+        let hint = EarHint {
+            ear_center: Vec3::new(9.5e-3, 9.5e-3, 0.0),
+            outward: Vec3::z(),
+        };
+        for h in [None, Some(&hint)] {
+            assert!(matches!(
+                detect_anatomy(&sheet, h),
+                Err(EarplugError::AnatomyNotFound(_))
+            ));
+        }
+    }
 }
