@@ -325,10 +325,13 @@ impl SdfGrid {
     /// Extracts the zero level set as a closed, outward-oriented mesh.
     pub fn extract(&mut self) -> Result<TriangleMesh, EarplugError> {
         self.close_border();
-        // Exact zeros make coincident marching-cubes vertices; nudge them outward.
-        let nudge = (1e-6 * self.voxel_size_m) as f32;
+        // Samples at (or within a hair of) zero put marching-cubes vertices
+        // on (or a hair from) a grid corner, where the triangles of the
+        // neighbouring cubes meet in slivers that numerically cross; such
+        // samples are moved outward to a ten-thousandth of a voxel.
+        let nudge = (1e-4 * self.voxel_size_m) as f32;
         for v in &mut self.values {
-            if *v == 0.0 {
+            if v.abs() < nudge {
                 *v = nudge;
             }
         }
@@ -378,5 +381,36 @@ mod tests {
         assert!(g.values[corner] > 0.0);
         let mesh = g.extract().unwrap();
         assert_eq!(f2e_geom::mesh_checks::check_mesh(&mesh).components, 1);
+    }
+
+    /// Samples a hair from zero (as CSG of exact distances makes at sharp
+    /// features) must not put marching-cubes vertices a hair apart.
+    #[test]
+    fn near_zero_samples_give_a_clean_surface() {
+        let ball = |p: &Vec3| p.norm() - 3e-3;
+        let (lo, hi) = (Vec3::repeat(-4e-3), Vec3::repeat(4e-3));
+        let mut g = SdfGrid::sample(&lo, &hi, 0.5e-3, 1, ball).unwrap();
+        let hair = (1e-9 * g.voxel_size_m) as f32;
+        let mut moved = 0;
+        for v in &mut g.values {
+            if v.abs() < 0.15e-3 {
+                *v = hair.copysign(*v);
+                moved += 1;
+            }
+        }
+        assert!(moved > 50, "moved {moved}");
+        let mesh = g.extract().unwrap();
+        let report = f2e_geom::mesh_checks::check_mesh(&mesh);
+        assert!(report.is_solid(), "{}", report.failures());
+        let mut closest = f64::INFINITY;
+        for (i, a) in mesh.vertices.iter().enumerate() {
+            for b in &mesh.vertices[i + 1..] {
+                closest = closest.min((a - b).norm());
+            }
+        }
+        assert!(
+            closest > 1e-5 * g.voxel_size_m,
+            "vertices {closest} m apart"
+        );
     }
 }
