@@ -749,7 +749,8 @@ fn undercut_fine(plug: &TriangleMesh, d: &Vec3, spacing_m: f64) -> (f64, f64) {
     (depth, area)
 }
 
-/// Fibonacci-hemisphere candidates ranked by undercut column count on
+/// Fibonacci-hemisphere candidates (plus the principal and frame axes)
+/// ranked by undercut column count on
 /// coarse columns; the best few are re-ranked by the deepest undercut (then
 /// its area) on the final columns and refined by tilts of 8, 4 and 2 degrees
 /// on the same measure.
@@ -758,7 +759,7 @@ fn best_draw_direction(plug: &TriangleMesh, config: &MouldConfig) -> Vec3 {
     let n = config.draw_candidates;
     let coarse = (config.column_spacing_m * 2.0).max(0.5e-3);
     let fine = config.column_spacing_m;
-    let candidates: Vec<Vec3> = (0..n)
+    let mut candidates: Vec<Vec3> = (0..n)
         .map(|i| {
             let z = 1.0 - (i as f64 + 0.5) / n as f64;
             let r = (1.0 - z * z).sqrt();
@@ -766,6 +767,10 @@ fn best_draw_direction(plug: &TriangleMesh, config: &MouldConfig) -> Vec3 {
             Vec3::new(r * th.cos(), r * th.sin(), z)
         })
         .collect();
+    // The plug's principal axes and the frame's axes: the natural draws of
+    // box-like parts, which a coarse hemisphere misses by up to its spacing.
+    candidates.extend(principal_axes(&plug.vertices));
+    candidates.extend([Vec3::x(), Vec3::y(), Vec3::z()]);
     let mut ranked: Vec<(usize, Vec3)> = candidates
         .par_iter()
         .map(|d| (undercut_count(plug, d, coarse), *d))
@@ -799,6 +804,22 @@ fn best_draw_direction(plug: &TriangleMesh, config: &MouldConfig) -> Vec3 {
         }
     }
     best.2
+}
+
+/// The eigenvectors of the covariance of `points` (none for fewer than 3).
+fn principal_axes(points: &[Vec3]) -> Vec<Vec3> {
+    if points.len() < 3 {
+        return Vec::new();
+    }
+    let mean = points.iter().sum::<Vec3>() / points.len() as f64;
+    let cov = points
+        .iter()
+        .map(|p| (p - mean) * (p - mean).transpose())
+        .fold(nalgebra::Matrix3::zeros(), |a, b| a + b);
+    let eig = cov.symmetric_eigen();
+    (0..3)
+        .filter_map(|k| eig.eigenvectors.column(k).into_owned().try_normalize(1e-12))
+        .collect()
 }
 
 /// Coarse-ranked draw directions re-ranked on the final columns.
