@@ -325,18 +325,27 @@ impl SdfGrid {
     /// Extracts the zero level set as a closed, outward-oriented mesh.
     pub fn extract(&mut self) -> Result<TriangleMesh, EarplugError> {
         self.close_border();
-        // Samples at (or within a hair of) zero put marching-cubes vertices
-        // on (or a hair from) a grid corner, where the triangles of the
-        // neighbouring cubes meet in slivers that numerically cross; such
-        // samples are moved outward to a ten-thousandth of a voxel.
-        let nudge = (1e-4 * self.voxel_size_m) as f32;
+        // Exact zeros make coincident marching-cubes vertices; nudge them
+        // outward (in place: callers read the grid's sides afterwards).
+        let nudge = (1e-6 * self.voxel_size_m) as f32;
         for v in &mut self.values {
-            if v.abs() < nudge {
+            if *v == 0.0 {
                 *v = nudge;
             }
         }
+        // Samples within a hair of zero (as CSG of exact distances makes at
+        // sharp features) put vertices a hair from a grid corner, where the
+        // neighbouring cubes' triangles meet in slivers that numerically
+        // cross: for the extraction alone they move to a ten-thousandth of a
+        // voxel from zero, on their own side (no sample changes side).
+        let hair = (1e-4 * self.voxel_size_m) as f32;
+        let values: Vec<f32> = self
+            .values
+            .iter()
+            .map(|&v| if v.abs() < hair { hair.copysign(v) } else { v })
+            .collect();
         Ok(f2e_surface::marching_cubes_dense(
-            &self.values,
+            &values,
             self.dims,
             self.origin,
             self.voxel_size_m,
