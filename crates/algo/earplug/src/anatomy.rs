@@ -85,6 +85,11 @@ const CANAL_PLAUSIBLE_RADIUS_M: f64 = 7e-3;
 /// Tracks whose slabs hold skin in fewer of the azimuth sectors than this
 /// share (median) are creases or sheets, not a tube.
 const CANAL_MIN_RING_COVERAGE: f64 = 0.6;
+/// A tube tracked longer than this is a groove (behind the pinna, along
+/// the helix), not the canal: the whole adult canal is about 25 mm
+/// (`domain-facts.md` §5; a complete model of it tracks 19-23 mm on the
+/// simulated ears), m.
+const CANAL_MAX_SEEN_DEPTH_M: f64 = 32e-3;
 /// Seen canal depth beyond this does not make a track more canal-like, m.
 const CANAL_SCORE_DEPTH_CAP_M: f64 = 12e-3;
 /// Tracks whose entrances are closer than this found the same canal, m.
@@ -209,6 +214,7 @@ fn seed_directions(outward: &Vec3) -> Vec<Vec3> {
 fn canal_score(canal: &Canal, center: &Vec3, outward: &Vec3) -> f64 {
     if !(CANAL_MIN_RADIUS_M..=CANAL_PLAUSIBLE_RADIUS_M).contains(&canal.radius_m)
         || canal.ring_coverage < CANAL_MIN_RING_COVERAGE
+        || canal.seen_depth_m > CANAL_MAX_SEEN_DEPTH_M
     {
         return f64::NEG_INFINITY;
     }
