@@ -25,26 +25,8 @@ fn main() {
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
         match a.as_str() {
-            "--subjects" => {
-                subjects = it
-                    .next()
-                    .unwrap()
-                    .split(',')
-                    .map(|s| s.parse().unwrap())
-                    .collect()
-            }
-            "--sides" => {
-                sides = it
-                    .next()
-                    .unwrap()
-                    .chars()
-                    .filter_map(|c| match c {
-                        'L' | 'l' => Some(Side::Left),
-                        'R' | 'r' => Some(Side::Right),
-                        _ => None,
-                    })
-                    .collect()
-            }
+            "--subjects" => subjects = sim_ear::parse_subjects(&it.next().unwrap()),
+            "--sides" => sides = sim_ear::parse_sides(&it.next().unwrap()),
             "--tilt-deg" => tilt_deg = it.next().unwrap().parse().unwrap(),
             "--offset-mm" => offset_mm = it.next().unwrap().parse().unwrap(),
             other => panic!("unknown argument {other}"),

@@ -72,22 +72,8 @@ fn parse() -> Args {
             "--no-tab" => a.pull_tab = false,
             "--no-cores" => a.cores = false,
             "--vent-mm" => a.vent_mm = it.next().map(|s| s.parse().unwrap()),
-            "--subjects" => {
-                a.subjects = it
-                    .next()
-                    .unwrap()
-                    .split(',')
-                    .map(|s| s.parse().unwrap())
-                    .collect()
-            }
-            "--sides" => {
-                a.sides = it
-                    .next()
-                    .unwrap()
-                    .split(',')
-                    .map(|s| if s == "L" { Side::Left } else { Side::Right })
-                    .collect()
-            }
+            "--subjects" => a.subjects = sim_ear::parse_subjects(&it.next().unwrap()),
+            "--sides" => a.sides = sim_ear::parse_sides(&it.next().unwrap()),
             "--ear" => a.ear = it.next().map(Into::into),
             "--truth" => a.truth = it.next().map(Into::into),
             "--trajectories" => {

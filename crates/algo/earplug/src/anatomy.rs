@@ -501,20 +501,7 @@ mod tests {
     /// edge, and slabs across the tilt cut it in a strip, never a ring.
     #[test]
     fn a_flat_sheet_has_no_canal() {
-        let n = 20;
-        let vertices: Vec<Vec3> = (0..n * n)
-            .map(|i| Vec3::new((i % n) as f64, (i / n) as f64, 0.0) * 1e-3)
-            .collect();
-        let mut triangles = Vec::new();
-        for y in 0..n - 1 {
-            for x in 0..n - 1 {
-                let i = (x + n * y) as u32;
-                let n = n as u32;
-                triangles.push([i, i + 1, i + n + 1]);
-                triangles.push([i, i + n + 1, i + n]);
-            }
-        }
-        let sheet = TriangleMesh::new(vertices, triangles);
+        let sheet = f2e_geom::testing::grid_mesh(20, 1e-3);
         let hint = EarHint {
             ear_center: Vec3::new(9.5e-3, 9.5e-3, 0.0),
             outward: Vec3::z(),

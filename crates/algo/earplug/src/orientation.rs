@@ -89,24 +89,10 @@ pub fn orient_consistently(mesh: &TriangleMesh) -> (TriangleMesh, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use f2e_geom::Vec3;
 
     #[test]
     fn repairs_a_flipped_triangle_in_a_grid() {
-        let n = 6;
-        let vertices: Vec<Vec3> = (0..n * n)
-            .map(|i| Vec3::new((i % n) as f64, (i / n) as f64, 0.0))
-            .collect();
-        let mut triangles = Vec::new();
-        for y in 0..n - 1 {
-            for x in 0..n - 1 {
-                let i = (x + n * y) as u32;
-                let n = n as u32;
-                triangles.push([i, i + 1, i + n + 1]);
-                triangles.push([i, i + n + 1, i + n]);
-            }
-        }
-        let good = TriangleMesh::new(vertices, triangles);
+        let good = f2e_geom::testing::grid_mesh(6, 1.0);
         let mut bad = good.clone();
         bad.triangles[7].swap(0, 1);
         bad.triangles[12].swap(1, 2);

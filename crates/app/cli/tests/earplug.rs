@@ -170,20 +170,7 @@ fn bad_input_is_one_clear_error_and_leaves_nothing() {
         "notes.stl",
     );
     // An open flat sheet: no canal or concha for the plug, not a solid for the mould.
-    let n = 20;
-    let vertices: Vec<Vec3> = (0..n * n)
-        .map(|i| Vec3::new((i % n) as f64, (i / n) as f64, 0.0) * 1e-3)
-        .collect();
-    let mut triangles = Vec::new();
-    for y in 0..n - 1 {
-        for x in 0..n - 1 {
-            let i = (x + n * y) as u32;
-            let n = n as u32;
-            triangles.push([i, i + 1, i + n + 1]);
-            triangles.push([i, i + n + 1, i + n]);
-        }
-    }
-    let sheet = TriangleMesh::new(vertices, triangles);
+    let sheet = f2e_geom::testing::grid_mesh(20, 1e-3);
     let sheet_ply = dir.join("sheet.ply");
     f2e_io::write_ply_mesh(&sheet_ply, &sheet, true).unwrap();
     expect_clean_failure(

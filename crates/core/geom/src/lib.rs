@@ -12,7 +12,7 @@
 //! | [`nn`] | nearest-neighbour search behind [`NearestNeighbors`]: [`KdTree`], [`VoxelHashMap`], [`BruteForce`] (the test oracle) |
 //! | [`voxel_downsample`] | Open3D-style voxel-grid averaging |
 //! | [`normals`] | PCA normals from k-nearest or hybrid radius neighbourhoods, oriented to a viewpoint |
-//! | [`testing`] | numeric-Jacobian checks used by every crate's tests |
+//! | [`testing`] | numeric-Jacobian checks and small fixture meshes used by every crate's tests |
 //!
 //! Conventions: SI units (metres, radians, seconds); transforms are named
 //! `a_from_b` and map coordinates in frame `b` to frame `a`; points are

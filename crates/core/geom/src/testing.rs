@@ -73,3 +73,22 @@ pub fn box_mesh(lo: Vec3, hi: Vec3) -> TriangleMesh {
     ];
     TriangleMesh::new(v, t)
 }
+
+/// A flat open sheet in the plane z = 0: `n` x `n` vertices `spacing_m`
+/// apart (vertex `x + n y` at `(x, y) spacing_m`), two triangles per cell,
+/// normals along +z: the fixture for open meshes and orientation repair.
+pub fn grid_mesh(n: usize, spacing_m: f64) -> TriangleMesh {
+    let vertices: Vec<Vec3> = (0..n * n)
+        .map(|i| Vec3::new((i % n) as f64, (i / n) as f64, 0.0) * spacing_m)
+        .collect();
+    let mut triangles = Vec::new();
+    for y in 0..n.saturating_sub(1) {
+        for x in 0..n - 1 {
+            let i = (x + n * y) as u32;
+            let n = n as u32;
+            triangles.push([i, i + 1, i + n + 1]);
+            triangles.push([i, i + n + 1, i + n]);
+        }
+    }
+    TriangleMesh::new(vertices, triangles)
+}

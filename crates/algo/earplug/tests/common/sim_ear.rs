@@ -230,3 +230,19 @@ pub fn gt_from_est(est: &std::path::Path, gt: &std::path::Path) -> f2e_geom::Se3
         translation: cg - r * ce,
     }
 }
+
+/// `--subjects 1,5,9`: 1-based subject numbers.
+pub fn parse_subjects(arg: &str) -> Vec<usize> {
+    arg.split(',').map(|s| s.trim().parse().unwrap()).collect()
+}
+
+/// `--sides L,R` (or `LR`): the ears, in order.
+pub fn parse_sides(arg: &str) -> Vec<Side> {
+    arg.chars()
+        .filter_map(|c| match c {
+            'L' | 'l' => Some(Side::Left),
+            'R' | 'r' => Some(Side::Right),
+            _ => None,
+        })
+        .collect()
+}
