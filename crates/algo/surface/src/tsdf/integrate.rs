@@ -94,6 +94,8 @@ fn pixel_weights(
 /// Per pixel, the nearest valid depth within `radius` pixels (a square
 /// window; `INFINITY` where there is none): what the occlusion guard of
 /// free-space carving compares a voxel's depth with. A separable min filter.
+/// Valid means finite and in range, not weighted: the grazing readings that
+/// [`pixel_weights`] drops at a silhouette still show something is there.
 fn nearest_depth_around(
     volume: &TsdfVolume,
     depth_m: &[f32],
