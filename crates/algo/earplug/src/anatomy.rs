@@ -87,8 +87,8 @@ const CANAL_PLAUSIBLE_RADIUS_M: f64 = 7e-3;
 const CANAL_MIN_RING_COVERAGE: f64 = 0.6;
 /// A tube tracked longer than this is a groove (behind the pinna, along
 /// the helix), not the canal: the whole adult canal is about 25 mm
-/// (`domain-facts.md` §5; a complete model of it tracks 19-23 mm on the
-/// simulated ears), m.
+/// (`domain-facts.md` §5; the complete canal of S08 L's simulated ear
+/// tracks 18.6-22.9 mm, a groove beside it 39-41 mm), m.
 const CANAL_MAX_SEEN_DEPTH_M: f64 = 32e-3;
 /// Seen canal depth beyond this does not make a track more canal-like, m.
 const CANAL_SCORE_DEPTH_CAP_M: f64 = 12e-3;

@@ -325,27 +325,22 @@ impl SdfGrid {
     /// Extracts the zero level set as a closed, outward-oriented mesh.
     pub fn extract(&mut self) -> Result<TriangleMesh, EarplugError> {
         self.close_border();
-        // Exact zeros make coincident marching-cubes vertices; nudge them
-        // outward (in place: callers read the grid's sides afterwards).
-        let nudge = (1e-6 * self.voxel_size_m) as f32;
+        // Samples at or within a hair of zero (as CSG of exact distances
+        // makes at sharp features) put vertices on or a hair from a grid
+        // corner, where the neighbouring cubes' triangles meet in slivers
+        // that numerically cross. They move to a ten-thousandth of a voxel
+        // from zero on their own side (exact zeros outward), so no sample
+        // changes side for the callers that read the grid afterwards.
+        let hair = (1e-4 * self.voxel_size_m) as f32;
         for v in &mut self.values {
             if *v == 0.0 {
-                *v = nudge;
+                *v = hair;
+            } else if v.abs() < hair {
+                *v = hair.copysign(*v);
             }
         }
-        // Samples within a hair of zero (as CSG of exact distances makes at
-        // sharp features) put vertices a hair from a grid corner, where the
-        // neighbouring cubes' triangles meet in slivers that numerically
-        // cross: for the extraction alone they move to a ten-thousandth of a
-        // voxel from zero, on their own side (no sample changes side).
-        let hair = (1e-4 * self.voxel_size_m) as f32;
-        let values: Vec<f32> = self
-            .values
-            .iter()
-            .map(|&v| if v.abs() < hair { hair.copysign(v) } else { v })
-            .collect();
         Ok(f2e_surface::marching_cubes_dense(
-            &values,
+            &self.values,
             self.dims,
             self.origin,
             self.voxel_size_m,
