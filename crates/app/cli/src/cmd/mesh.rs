@@ -29,8 +29,9 @@ pub struct MeshArgs {
     /// TSDF voxel size, millimetres (overrides the config file).
     #[arg(long)]
     pub voxel_mm: Option<f64>,
-    /// Radius of the ear ball around where the cameras aim, millimetres.
-    #[arg(long, default_value_t = 25.0)]
+    /// Radius of the ear ball around where the cameras aim, millimetres
+    /// (the crop `fit2ear reconstruct` uses).
+    #[arg(long, default_value_t = f2e_pipeline::reconstruct::EAR_CROP_RADIUS_M * 1e3)]
     pub radius_mm: f64,
     /// A TOML file with `[tsdf]` and `[ear_model]` tables overriding the defaults.
     #[arg(long)]
