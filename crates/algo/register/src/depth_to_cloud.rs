@@ -11,7 +11,7 @@
 
 use crate::error::RegisterError;
 use f2e_geom::{
-    KdTree, NormalConfig, PinholeCamera, PointCloud, Vec3, estimate_normals,
+    NormalConfig, PinholeCamera, PointCloud, Vec3, estimate_normals_indexed,
     orient_normals_towards, voxel_downsample,
 };
 
@@ -201,8 +201,7 @@ pub fn depth_to_cloud(
     if config.voxel_size_m > 0.0 {
         cloud = voxel_downsample(&cloud, config.voxel_size_m)?;
     }
-    let tree = KdTree::new(&cloud.points);
-    let mut normals = estimate_normals(&cloud, &tree, &config.normal);
+    let mut normals = estimate_normals_indexed(&cloud, &config.normal);
     orient_normals_towards(&cloud.points, &mut normals, &Vec3::zeros());
     cloud.normals = Some(normals);
     Ok(cloud)

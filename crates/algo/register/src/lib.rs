@@ -13,7 +13,6 @@
 //! | [`kabsch`] | closed-form rigid fit of paired points |
 //! | [`ransac`] | global registration: RANSAC with Open3D-style checkers, confidence-based termination |
 //! | [`icp`] | point-to-plane ICP, generalized ICP, coloured ICP, one Gauss-Newton loop |
-//! | `correspondence_grid` (private) | the dense grid ICP's correspondence search runs on |
 //! | [`kernel`] | robust kernels (Huber, Tukey, Cauchy, Geman-McClure) |
 //! | [`information`] | the information-matrix convention, its Jacobian, the degeneracy test |
 //! | [`pair`] | [`prepare`] + [`register_pair`]: the one-call helper for the pose graph |
@@ -26,7 +25,6 @@
 // `!(x > 0.0)` is how validation rejects NaN along with non-positive values.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-mod correspondence_grid;
 pub mod depth_to_cloud;
 pub mod error;
 pub mod fpfh;

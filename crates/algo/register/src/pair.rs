@@ -11,9 +11,10 @@ use crate::icp::{
 };
 use crate::ransac::{GlobalResult, RansacConfig, ransac_fpfh_with_index};
 use f2e_geom::{
-    KdTree, Mat3, Mat6, NormalConfig, PointCloud, Se3, Vec3, estimate_normals,
-    orient_normals_towards, voxel_downsample,
+    KdTree, Mat3, Mat6, NearestNeighbors, Neighbor, NormalConfig, PointCloud, Se3, Vec3,
+    estimate_normals_indexed, orient_normals_towards, voxel_downsample,
 };
+use std::sync::OnceLock;
 
 /// The local refinement used by [`register_pair`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -97,11 +98,52 @@ impl Default for RegistrationConfig {
     }
 }
 
+/// A k-d tree over `points`, built on its first query. ICP searches a
+/// [`f2e_geom::DenseGrid`] it builds per run and only falls back to the
+/// tree when a cloud does not suit one, and FPFH runs only where the
+/// initial guesses fail, so most prepared clouds never need their trees
+/// (building them was a tenth of a recording's trajectory time).
+struct LazyTree<'a> {
+    points: &'a [Vec3],
+    tree: &'a OnceLock<KdTree>,
+}
+
+impl<'a> LazyTree<'a> {
+    fn new(points: &'a [Vec3], tree: &'a OnceLock<KdTree>) -> Self {
+        Self { points, tree }
+    }
+
+    fn get(&self) -> &KdTree {
+        self.tree.get_or_init(|| KdTree::new(self.points))
+    }
+}
+
+impl NearestNeighbors for LazyTree<'_> {
+    fn len(&self) -> usize {
+        self.points.len()
+    }
+    fn knn(&self, query: &Vec3, k: usize, out: &mut Vec<Neighbor>) {
+        self.get().knn(query, k, out);
+    }
+    fn radius(&self, query: &Vec3, radius_m: f64, out: &mut Vec<Neighbor>) {
+        self.get().radius(query, radius_m, out);
+    }
+    fn knn_within(&self, query: &Vec3, k: usize, radius_m: f64, out: &mut Vec<Neighbor>) {
+        self.get().knn_within(query, k, radius_m, out);
+    }
+    fn nearest(&self, query: &Vec3) -> Option<Neighbor> {
+        self.get().nearest(query)
+    }
+    fn nearest_within(&self, query: &Vec3, max_dist_m: f64) -> Option<Neighbor> {
+        self.get().nearest_within(query, max_dist_m)
+    }
+}
+
 /// One pyramid level of a prepared cloud.
 #[derive(Debug)]
 struct Level {
     cloud: PointCloud,
-    tree: KdTree,
+    tree: OnceLock<KdTree>,
     covariances: Option<Vec<Mat3>>,
     gradients: Option<Vec<Vec3>>,
 }
@@ -111,13 +153,23 @@ struct Level {
 #[derive(Debug)]
 pub struct PreparedCloud {
     cloud: PointCloud,
-    tree: KdTree,
+    tree: OnceLock<KdTree>,
     /// FPFH, computed on first use (see [`PreparedCloud::features`]).
-    fpfh: std::sync::OnceLock<Fpfh>,
+    fpfh: OnceLock<Fpfh>,
     levels: Vec<Level>,
 }
 
+impl Level {
+    fn index(&self) -> LazyTree<'_> {
+        LazyTree::new(&self.cloud.points, &self.tree)
+    }
+}
+
 impl PreparedCloud {
+    fn index(&self) -> LazyTree<'_> {
+        LazyTree::new(&self.cloud.points, &self.tree)
+    }
+
     /// The cloud (with normals).
     pub fn cloud(&self) -> &PointCloud {
         &self.cloud
@@ -135,7 +187,7 @@ impl PreparedCloud {
         if let Some(f) = self.fpfh.get() {
             return Ok(f);
         }
-        let f = compute_fpfh_with_index(&self.cloud, &self.tree, config)?;
+        let f = compute_fpfh_with_index(&self.cloud, &self.index(), config)?;
         Ok(self.fpfh.get_or_init(|| f))
     }
 }
@@ -160,9 +212,8 @@ pub fn prepare(
             "registration needs at least one ICP level".into(),
         ));
     }
-    let tree = KdTree::new(&cloud.points);
     if cloud.normals.is_none() {
-        let mut n = estimate_normals(&cloud, &tree, &config.normal);
+        let mut n = estimate_normals_indexed(&cloud, &config.normal);
         orient_normals_towards(&cloud.points, &mut n, &Vec3::zeros());
         cloud.normals = Some(n);
     }
@@ -174,8 +225,8 @@ pub fn prepare(
         .collect::<Result<_, _>>()?;
     Ok(PreparedCloud {
         cloud,
-        tree,
-        fpfh: std::sync::OnceLock::new(),
+        tree: OnceLock::new(),
+        fpfh: OnceLock::new(),
         levels,
     })
 }
@@ -190,11 +241,12 @@ fn prepare_level(
     } else {
         cloud.clone()
     };
-    let tree = KdTree::new(&cloud.points);
+    let tree = OnceLock::new();
+    let index = LazyTree::new(&cloud.points, &tree);
     let covariances = (config.method == LocalMethod::Gicp).then(|| {
         estimate_covariances(
             &cloud,
-            &tree,
+            &index,
             config.icp.gicp_num_neighbors,
             config.icp.gicp_epsilon,
         )
@@ -202,7 +254,7 @@ fn prepare_level(
     let gradients = if config.method == LocalMethod::Colored && cloud.colors.is_some() {
         Some(color_gradients(
             &cloud,
-            &tree,
+            &index,
             2.0 * level.max_correspondence_distance_m,
             config.icp.colored_gradient_max_neighbors,
         )?)
@@ -299,7 +351,7 @@ fn global_then_local(
         fs,
         &target.cloud,
         ft,
-        &target.tree,
+        &target.index(),
         &config.ransac,
     )?;
     let local = refine(source, target, &global.target_from_source, config)?;
@@ -326,12 +378,12 @@ fn refine(
         let (s, t) = (&source.levels[k], &target.levels[k]);
         let result = match (config.method, &s.covariances, &t.covariances, &t.gradients) {
             (LocalMethod::Gicp, Some(cs), Some(ct), _) => {
-                gicp_with(&s.cloud, cs, &t.cloud, ct, &t.tree, &current, &icp)?
+                gicp_with(&s.cloud, cs, &t.cloud, ct, &t.index(), &current, &icp)?
             }
             (LocalMethod::Colored, _, _, Some(grad)) if s.cloud.colors.is_some() => {
-                colored_icp_with(&s.cloud, &t.cloud, grad, &t.tree, &current, &icp)?
+                colored_icp_with(&s.cloud, &t.cloud, grad, &t.index(), &current, &icp)?
             }
-            _ => icp_point_to_plane_with_index(&s.cloud, &t.cloud, &t.tree, &current, &icp)?,
+            _ => icp_point_to_plane_with_index(&s.cloud, &t.cloud, &t.index(), &current, &icp)?,
         };
         total += result.iterations;
         current = result.target_from_source;

@@ -1,14 +1,17 @@
 //! Nearest-neighbour search behind one trait.
 //!
-//! [`KdTree`] (kiddo) is the general-purpose index, [`VoxelHashMap`] the fast
-//! one for bounded-radius queries on dense clouds (ICP correspondences), and
-//! [`BruteForce`] the oracle every test compares against.
+//! [`KdTree`] (kiddo) is the general-purpose index, [`DenseGrid`] the fast
+//! one for queries bounded near its cell size on dense clouds (ICP
+//! correspondences, normal neighbourhoods), [`VoxelHashMap`] kiss-icp's
+//! hashed grid, and [`BruteForce`] the oracle every test compares against.
 
 mod brute_force;
+mod dense_grid;
 mod kd_tree;
 mod voxel_hash_map;
 
 pub use brute_force::BruteForce;
+pub use dense_grid::DenseGrid;
 pub use kd_tree::KdTree;
 pub use voxel_hash_map::VoxelHashMap;
 

@@ -1,7 +1,7 @@
 //! PCA normals (Open3D's `estimate_normals` with a hybrid search), oriented
 //! towards a viewpoint.
 
-use crate::nn::NearestNeighbors;
+use crate::nn::{DenseGrid, KdTree, NearestNeighbors};
 use crate::point_cloud::PointCloud;
 use crate::types::{Mat3, Vec3};
 use rayon::prelude::*;
@@ -127,6 +127,17 @@ pub fn estimate_normals(
         .collect()
 }
 
+/// [`estimate_normals`] on the index it runs fastest on: a [`DenseGrid`]
+/// with cells of the search radius when the cloud suits one (dense and
+/// spread out, as a depth frame's cloud is), else a [`KdTree`]. Both return
+/// the same sorted neighbourhoods, so the normals are the same.
+pub fn estimate_normals_indexed(cloud: &PointCloud, config: &NormalConfig) -> Vec<Vec3> {
+    match DenseGrid::new(&cloud.points, config.radius_m) {
+        Some(grid) => estimate_normals(cloud, &grid, config),
+        None => estimate_normals(cloud, &KdTree::new(&cloud.points), config),
+    }
+}
+
 /// Flips each normal so that it points towards `viewpoint` (e.g. the camera
 /// centre, which for a camera-frame cloud is the origin).
 pub fn orient_normals_towards(points: &[Vec3], normals: &mut [Vec3], viewpoint: &Vec3) {
@@ -246,5 +257,30 @@ mod tests {
         for (p, v) in cloud.points.iter().zip(&n) {
             assert!(v.dot(&(-p.normalize())) > 0.995);
         }
+    }
+
+    /// The grid path gives the k-d tree path's normals bit for bit (same
+    /// sorted neighbourhoods, same sums) on a noisy sheet where the 30-point
+    /// cap cuts most neighbourhoods.
+    #[test]
+    fn indexed_normals_equal_the_kd_tree_ones() {
+        let mut state = 3u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pts: Vec<Vec3> = (0..6000)
+            .map(|_| {
+                let (u, v) = (next() * 0.06, next() * 0.05);
+                Vec3::new(u, v, 0.25 + 0.004 * (90.0 * u).sin() + 2e-4 * next())
+            })
+            .collect();
+        let cloud = PointCloud::from_points(pts);
+        let config = NormalConfig::default();
+        assert!(DenseGrid::new(&cloud.points, config.radius_m).is_some());
+        let by_tree = estimate_normals(&cloud, &KdTree::new(&cloud.points), &config);
+        assert_eq!(estimate_normals_indexed(&cloud, &config), by_tree);
     }
 }

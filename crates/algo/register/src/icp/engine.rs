@@ -2,10 +2,9 @@
 //! associate, build the normal equations, solve, update on the left, repeat.
 
 use super::config::{IcpConfig, IcpResult};
-use crate::correspondence_grid::CorrespondenceGrid;
 use crate::error::RegisterError;
 use crate::information::{CHUNK, constraint_ratio, information_from_pairs};
-use f2e_geom::{Mat3, Mat6, NearestNeighbors, Neighbor, PointCloud, Se3, Vec3, Vec6};
+use f2e_geom::{DenseGrid, Mat3, Mat6, NearestNeighbors, Neighbor, PointCloud, Se3, Vec3, Vec6};
 use rayon::prelude::*;
 
 /// Normal equations `H δ = −g` accumulated over correspondences.
@@ -99,19 +98,18 @@ pub(crate) trait Objective: Sync {
     );
 }
 
-/// The correspondence search of one run: a [`CorrespondenceGrid`] over the
+/// The correspondence search of one run: a [`DenseGrid`] over the
 /// target points when it suits the cloud and the gate (built once per run,
 /// linear time), else the caller's index. Both are exact with the same tie
 /// rule, so the choice changes the speed, not the result.
 enum Search<'a, N> {
-    Grid(CorrespondenceGrid),
+    Grid(DenseGrid),
     Index(&'a N),
 }
 
 impl<'a, N: NearestNeighbors> Search<'a, N> {
     fn new(target: &PointCloud, target_index: &'a N, max_dist_m: f64) -> Self {
-        CorrespondenceGrid::new(&target.points, max_dist_m)
-            .map_or(Self::Index(target_index), Self::Grid)
+        DenseGrid::new(&target.points, max_dist_m).map_or(Self::Index(target_index), Self::Grid)
     }
 
     /// The nearest target point at squared distance at most `max_sq`.
@@ -434,7 +432,7 @@ mod tests {
                 max_correspondence_distance_m: max_dist,
                 ..Default::default()
             };
-            let grid = CorrespondenceGrid::new(&target.points, max_dist).expect("grid");
+            let grid = DenseGrid::new(&target.points, max_dist).expect("grid");
             let by_grid = run_with(
                 &source,
                 &target,

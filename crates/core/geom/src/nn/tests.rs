@@ -62,15 +62,24 @@ fn same(a: &[Neighbor], b: &[Neighbor]) -> bool {
 }
 
 #[test]
-fn kd_tree_and_voxel_map_match_brute_force() {
+fn every_index_matches_brute_force() {
     for (name, pts) in cases() {
         let oracle = BruteForce::new(&pts);
         let kd = KdTree::new(&pts);
         let vox = VoxelHashMap::new(&pts, 0.05);
-        let indices: [(&str, &dyn NearestNeighbors); 2] = [("kd", &kd), ("voxel", &vox)];
+        let mut indices: Vec<(&str, &dyn NearestNeighbors)> = vec![("kd", &kd), ("voxel", &vox)];
+        // The grid refuses empty sets and ones too dense for its cell.
+        let grids: Vec<DenseGrid> = [0.01, 0.3]
+            .into_iter()
+            .filter_map(|cell| DenseGrid::new(&pts, cell))
+            .collect();
+        indices.extend(grids.iter().map(|g| ("grid", g as &dyn NearestNeighbors)));
+        // Too dense for any cell the budget allows: one cell would hold them all.
+        let refused = ["empty", "all_same", "two_clusters"].contains(&name);
+        assert_eq!(grids.is_empty(), refused, "{name}: {} grids", grids.len());
         let (mut a, mut b) = (Vec::new(), Vec::new());
         for q in queries(&pts) {
-            for (iname, index) in indices {
+            for &(iname, index) in &indices {
                 for k in [1, 3, 8, 40] {
                     oracle.knn(&q, k, &mut a);
                     index.knn(&q, k, &mut b);
@@ -84,7 +93,7 @@ fn kd_tree_and_voxel_map_match_brute_force() {
                     index.radius(&q, r, &mut b);
                     assert!(same(&a, &b), "{iname} radius {r} on {name}");
                     // The voxel map uses the trait's default (k-NN, then a filter).
-                    for k in [1, 5, 30].into_iter().filter(|_| iname == "kd") {
+                    for k in [1, 5, 30].into_iter().filter(|_| iname != "voxel") {
                         oracle.knn_within(&q, k, r, &mut a);
                         index.knn_within(&q, k, r, &mut b);
                         assert!(same(&a, &b), "{iname} knn_within k={k} r={r} on {name}");
@@ -98,7 +107,7 @@ fn kd_tree_and_voxel_map_match_brute_force() {
                 // nearest distance (inclusive).
                 let exact = oracle.nearest(&q).map_or(0.0, |n| n.distance_sq.sqrt());
                 let bounds = [0.0, 0.01, 0.3, 1.5, exact, f64::INFINITY];
-                for r in bounds.into_iter().filter(|_| iname == "kd") {
+                for r in bounds.into_iter().filter(|_| iname != "voxel") {
                     let (a, b) = (oracle.nearest_within(&q, r), index.nearest_within(&q, r));
                     assert_eq!(
                         a.map(|n| n.distance_sq),

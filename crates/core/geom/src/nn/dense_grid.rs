@@ -1,17 +1,22 @@
-//! The bounded nearest-one query of correspondence search (ICP's loop and
-//! its final evaluation), on a dense uniform grid over the target points.
+//! A dense uniform grid over a fixed point set, for queries bounded by a
+//! distance close to its cell edge: ICP's correspondence search (the nearest
+//! point within the gate, every iteration) and the normal fit's
+//! neighbourhoods (Open3D's hybrid search, every point of every frame).
 //!
-//! Cells are at least as wide as the correspondence distance, so a query
-//! visits at most 3 x 3 x 3 cells, usually 2 x 2 x 2, and skips those whose
-//! box is farther than the best point so far. Points are stored by cell
-//! (compressed-row layout: one offset per cell), so a cell is one
-//! contiguous run. No allocation per query and no tree descent: on
-//! TrueDepth ear clouds (1 mm voxels, 2 mm gate) it is several times faster
-//! than the k-d tree's nearest-one query. Exact: the nearest point within
-//! the bound, ties to the lower index, as `f2e_geom`'s indices and their
-//! brute-force oracle return it.
+//! Cells are at least as wide as the bound the grid is built for, so a
+//! bounded query visits at most 3 x 3 x 3 cells, usually 2 x 2 x 2, and
+//! skips rows whose box is farther than the bound (or, for the nearest one,
+//! than the best point so far). Points are stored by cell (compressed-row
+//! layout: one offset per cell), so a row of cells is one contiguous run. No
+//! allocation per query and no tree descent: on TrueDepth ear clouds (1 mm
+//! voxels, a 2 mm gate or a 3 mm normal radius) it is several times faster
+//! than the k-d tree. Exact: every query returns what [`super::BruteForce`]
+//! returns, ties to the lower index. Unbounded k-NN queries work too (the
+//! searched ball grows until it holds k points) but are not what it is for.
 
-use f2e_geom::{Neighbor, Vec3};
+use super::{NearestNeighbors, Neighbor, sort_neighbors};
+use crate::types::Vec3;
+use std::cmp::Ordering;
 
 /// Cells at most per indexed point (plus [`MIN_CELL_BUDGET`]); a grid that
 /// would need more gets wider cells.
@@ -33,7 +38,7 @@ const SLACK: f64 = 1e-9;
 
 /// Dense grid over the finite points of a cloud.
 #[derive(Debug)]
-pub(crate) struct CorrespondenceGrid {
+pub struct DenseGrid {
     origin: [f64; 3],
     cell_m: f64,
     inv_cell: f64,
@@ -44,13 +49,17 @@ pub(crate) struct CorrespondenceGrid {
     points: Vec<[f64; 3]>,
     /// Original index of each point in cell order.
     indices: Vec<u32>,
+    /// Number of points given, finite or not.
+    len: usize,
 }
 
-impl CorrespondenceGrid {
-    /// Indexes the finite `points` for queries bounded by `max_dist_m`
-    /// (> 0). `None` when there is no finite point, or when the bound spans
-    /// so many points that the k-d tree is the better index.
-    pub(crate) fn new(points: &[Vec3], max_dist_m: f64) -> Option<Self> {
+impl DenseGrid {
+    /// Indexes the finite `points` for queries bounded by about
+    /// `max_dist_m` (> 0; the cell edge, widened if the grid would have more
+    /// than 16 cells per point). `None` when there is no finite point, or
+    /// when the bound spans so many points that the k-d tree is the better
+    /// index.
+    pub fn new(points: &[Vec3], max_dist_m: f64) -> Option<Self> {
         // Cell ids and slots are u32.
         let too_many = points.len() >= u32::MAX as usize / (2 * CELLS_PER_POINT);
         if !(max_dist_m > 0.0 && max_dist_m.is_finite()) || too_many {
@@ -124,6 +133,7 @@ impl CorrespondenceGrid {
             starts,
             points: sorted,
             indices,
+            len: points.len(),
         })
     }
 
@@ -131,9 +141,49 @@ impl CorrespondenceGrid {
     /// `query`, ties to the lower index; `None` if there is none or the query
     /// is not finite. Any bound works; one up to the build's visits at most
     /// 27 cells, a tight one (the last match's distance) far fewer.
-    pub(crate) fn nearest_within_sq(&self, query: &Vec3, max_sq: f64) -> Option<Neighbor> {
-        if !(max_sq >= 0.0) || !query.iter().all(|x| x.is_finite()) {
-            return None;
+    pub fn nearest_within_sq(&self, query: &Vec3, max_sq: f64) -> Option<Neighbor> {
+        // Index u32::MAX loses every tie, so a point at exactly `max_sq` wins.
+        let mut best = (max_sq, u32::MAX);
+        self.for_each_candidate(query, max_sq, |i, d| {
+            if d < best.0 || (d == best.0 && i < best.1) {
+                best = (d, i);
+            }
+            best.0
+        });
+        (best.1 != u32::MAX).then_some(Neighbor {
+            index: best.1 as usize,
+            distance_sq: best.0,
+        })
+    }
+
+    /// Every indexed point within squared distance `max_sq` (inclusive) of
+    /// `query`, unsorted, appended to `out`.
+    fn ball_sq(&self, query: &Vec3, max_sq: f64, out: &mut Vec<Neighbor>) {
+        self.for_each_candidate(query, max_sq, |i, d| {
+            if d <= max_sq {
+                out.push(Neighbor {
+                    index: i as usize,
+                    distance_sq: d,
+                });
+            }
+            max_sq
+        });
+    }
+
+    /// Calls `visit(index, d²)` for every point of the rows of cells that may
+    /// hold a point within the bound of `query` (first `max_sq`, then what
+    /// `visit` last returned, so a shrinking bound prunes the rows still to
+    /// come). Points of a visited row beyond the bound are passed too: the
+    /// caller filters. Nothing is visited for a non-finite query or bound.
+    #[inline(always)]
+    fn for_each_candidate(
+        &self,
+        query: &Vec3,
+        max_sq: f64,
+        mut visit: impl FnMut(u32, f64) -> f64,
+    ) {
+        if max_sq.is_nan() || max_sq < 0.0 || !query.iter().all(|x| x.is_finite()) {
+            return;
         }
         // In grid units (cell edge 1) from here on.
         let reach = max_sq.sqrt() * (1.0 + SLACK) * self.inv_cell;
@@ -144,10 +194,10 @@ impl CorrespondenceGrid {
             let top = (self.dims[k] - 1) as f64;
             let (a, b) = (u[k] - reach, u[k] + reach);
             if b < 0.0 || a >= top + 1.0 {
-                return None;
+                return;
             }
             // Plain comparisons (not f64::max/min, which order NaNs): the
-            // bounds are finite here.
+            // bounds are not NaN here.
             let (a, b) = (if a > 0.0 { a } else { 0.0 }, if b < top { b } else { top });
             range[k] = (a as i64, b as i64);
         }
@@ -160,14 +210,13 @@ impl CorrespondenceGrid {
             let d = if d > 0.0 { d } else { 0.0 };
             d * d
         };
-        // Index u32::MAX loses every tie, so a point at exactly `max_sq` wins.
-        let mut best = (max_sq, u32::MAX);
+        let mut bound = max_sq;
         let (nx, ny) = (self.dims[0] as i64, self.dims[1] as i64);
         for z in range[2].0..=range[2].1 {
             let gz = gap_sq(u[2], z);
             for y in range[1].0..=range[1].1 {
                 // Every point of this row is at least this far from the query.
-                if (gz + gap_sq(u[1], y)) * cell_sq > best.0 * (1.0 + SLACK) {
+                if (gz + gap_sq(u[1], y)) * cell_sq > bound * (1.0 + SLACK) {
                     continue;
                 }
                 // The row's cells from x0 to x1 are one contiguous run.
@@ -176,24 +225,104 @@ impl CorrespondenceGrid {
                 let e = self.starts[row + range[0].1 as usize + 1] as usize;
                 for (p, &i) in self.points[s..e].iter().zip(&self.indices[s..e]) {
                     let (dx, dy, dz) = (p[0] - query.x, p[1] - query.y, p[2] - query.z);
-                    let d = dx * dx + dy * dy + dz * dz;
-                    if d < best.0 || (d == best.0 && i < best.1) {
-                        best = (d, i);
-                    }
+                    bound = visit(i, dx * dx + dy * dy + dz * dz);
                 }
             }
         }
-        (best.1 != u32::MAX).then_some(Neighbor {
-            index: best.1 as usize,
-            distance_sq: best.0,
-        })
+    }
+
+    /// The largest distance from `query` to the grid's box: a ball this
+    /// wide holds every indexed point.
+    fn reach_all(&self, query: &Vec3) -> f64 {
+        (0..3)
+            .map(|k| {
+                let hi = self.origin[k] + self.dims[k] as f64 * self.cell_m;
+                let d = (query[k] - self.origin[k]).abs().max((hi - query[k]).abs());
+                d * d
+            })
+            .sum::<f64>()
+            .sqrt()
+    }
+}
+
+/// Distance, then index: the order of every index's results.
+fn by_distance_then_index(a: &Neighbor, b: &Neighbor) -> Ordering {
+    a.distance_sq
+        .total_cmp(&b.distance_sq)
+        .then(a.index.cmp(&b.index))
+}
+
+/// Keeps the `k` first of `out` in [`by_distance_then_index`] order, sorted.
+fn keep_nearest(out: &mut Vec<Neighbor>, k: usize) {
+    if out.len() > k {
+        if k == 0 {
+            out.clear();
+            return;
+        }
+        out.select_nth_unstable_by(k - 1, by_distance_then_index);
+        out.truncate(k);
+    }
+    sort_neighbors(out);
+}
+
+impl NearestNeighbors for DenseGrid {
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    /// The bounded search with a ball that doubles from one cell until it
+    /// holds `k` points (or every point): exact, since every point outside
+    /// the ball is farther than the ball's radius.
+    fn knn(&self, query: &Vec3, k: usize, out: &mut Vec<Neighbor>) {
+        out.clear();
+        if k == 0 || !query.iter().all(|x| x.is_finite()) {
+            return;
+        }
+        let all = self.reach_all(query);
+        let mut r = self.cell_m;
+        loop {
+            self.knn_within(query, k, r, out);
+            if out.len() >= k.min(self.points.len()) || r > all {
+                return;
+            }
+            r *= 2.0;
+        }
+    }
+
+    fn radius(&self, query: &Vec3, radius_m: f64, out: &mut Vec<Neighbor>) {
+        out.clear();
+        self.ball_sq(query, radius_m * radius_m, out);
+        sort_neighbors(out);
+    }
+
+    /// One ball search, then the `k` nearest selected (not sorted in full).
+    fn knn_within(&self, query: &Vec3, k: usize, radius_m: f64, out: &mut Vec<Neighbor>) {
+        out.clear();
+        if k == 0 || radius_m.is_nan() || radius_m < 0.0 {
+            return;
+        }
+        self.ball_sq(query, radius_m * radius_m, out);
+        keep_nearest(out, k);
+    }
+
+    fn nearest(&self, query: &Vec3) -> Option<Neighbor> {
+        let mut out = Vec::with_capacity(1);
+        self.knn(query, 1, &mut out);
+        out.first().copied()
+    }
+
+    fn nearest_within(&self, query: &Vec3, max_dist_m: f64) -> Option<Neighbor> {
+        if max_dist_m.is_nan() || max_dist_m < 0.0 {
+            return None;
+        }
+        self.nearest_within_sq(query, max_dist_m * max_dist_m)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use f2e_geom::{BruteForce, NearestNeighbors};
+    use crate::nn::BruteForce;
 
     fn lcg(seed: u64) -> impl FnMut() -> f64 {
         let mut state = seed;
@@ -251,8 +380,8 @@ mod tests {
     #[test]
     fn matches_brute_force_with_ties_to_the_lower_index() {
         for (name, points, max_dist) in cases() {
-            let grid = CorrespondenceGrid::new(&points, max_dist)
-                .unwrap_or_else(|| panic!("{name}: no grid"));
+            let grid =
+                DenseGrid::new(&points, max_dist).unwrap_or_else(|| panic!("{name}: no grid"));
             let oracle = BruteForce::new(&points);
             let finite: Vec<&Vec3> = points.iter().filter(|p| p.x.is_finite()).collect();
             let mut next = lcg(11);
@@ -284,15 +413,15 @@ mod tests {
 
     #[test]
     fn empty_dense_and_non_finite_inputs() {
-        assert!(CorrespondenceGrid::new(&[], 0.01).is_none());
-        assert!(CorrespondenceGrid::new(&[Vec3::new(f64::NAN, 0.0, 0.0)], 0.01).is_none());
-        assert!(CorrespondenceGrid::new(&[Vec3::zeros()], 0.0).is_none());
+        assert!(DenseGrid::new(&[], 0.01).is_none());
+        assert!(DenseGrid::new(&[Vec3::new(f64::NAN, 0.0, 0.0)], 0.01).is_none());
+        assert!(DenseGrid::new(&[Vec3::zeros()], 0.0).is_none());
         // A gate spanning the whole cloud: the k-d tree is the better index.
         let blob: Vec<Vec3> = (0..200)
             .map(|i| Vec3::new(i as f64 * 1e-4, 0.0, 0.0))
             .collect();
-        assert!(CorrespondenceGrid::new(&blob, 1.0).is_none());
-        let grid = CorrespondenceGrid::new(&[Vec3::zeros()], 0.01).unwrap();
+        assert!(DenseGrid::new(&blob, 1.0).is_none());
+        let grid = DenseGrid::new(&[Vec3::zeros()], 0.01).unwrap();
         assert!(
             grid.nearest_within_sq(&Vec3::new(f64::NAN, 0.0, 0.0), 1e-4)
                 .is_none()
