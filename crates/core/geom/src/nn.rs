@@ -65,8 +65,10 @@ pub trait NearestNeighbors: Sync {
 }
 
 /// Sorts by distance, then index: the order every implementation returns.
+/// (A total order on distinct indices, so the unstable sort, the faster one
+/// on the ~30 neighbours of a normal fit, gives the one result.)
 pub(crate) fn sort_neighbors(out: &mut [Neighbor]) {
-    out.sort_by(|a, b| {
+    out.sort_unstable_by(|a, b| {
         a.distance_sq
             .total_cmp(&b.distance_sq)
             .then(a.index.cmp(&b.index))
