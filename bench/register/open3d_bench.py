@@ -6,9 +6,9 @@ parameters, side by side with our timings from ours.json.
 
 Per pair: FPFH of both clouds, RANSAC on feature matching (mutual filter,
 edge-length + distance checkers, same iterations/confidence), point-to-plane
-ICP from the RANSAC result. Prints one markdown table. Open3D builds its
-point kd-tree inside `registration_icp`; ours is built once per pair and
-timed in the FPFH stage (the pipeline reuses it), so compare "all three" too.
+ICP from the RANSAC result. Prints one markdown table. Each side's stages
+build their own indices (Open3D's FPFH, RANSAC and ICP each build a k-d
+tree; ours build a grid, or a k-d tree where the cloud does not suit one).
 """
 import json
 import pathlib

@@ -14,7 +14,6 @@
 
 use f2e_geom::{PointCloud, Se3};
 use f2e_register::icp::icp_point_to_plane_with_index;
-use f2e_register::ransac::ransac_fpfh_with_index;
 use f2e_register::*;
 use f2e_sim::{SimConfig, simulate_in_memory};
 use std::io::Write;
@@ -238,16 +237,16 @@ fn export(args: &[String]) {
         let mut times = [f64::INFINITY; 3];
         let mut run = None;
         for _ in 0..repeat {
+            // Each stage builds the indices it needs, as Open3D's do: FPFH
+            // its neighbourhood search, RANSAC the target index of its final
+            // evaluation, ICP its correspondence search.
             let t0 = Instant::now();
-            let tree_t = f2e_geom::KdTree::new(&tgt.points);
             let fs = compute_fpfh(src, &fpfh_cfg).unwrap();
-            let ft = fpfh::compute_fpfh_with_index(tgt, &tree_t, &fpfh_cfg).unwrap();
+            let ft = compute_fpfh(tgt, &fpfh_cfg).unwrap();
             let t1 = Instant::now();
-            let g = ransac_fpfh_with_index(src, &fs, tgt, &ft, &tree_t, &ransac_cfg).unwrap();
+            let g = ransac_fpfh(src, &fs, tgt, &ft, &ransac_cfg).unwrap();
             let t2 = Instant::now();
-            let icp =
-                icp_point_to_plane_with_index(src, tgt, &tree_t, &g.target_from_source, &icp_cfg)
-                    .unwrap();
+            let icp = icp_point_to_plane(src, tgt, &g.target_from_source, &icp_cfg).unwrap();
             let t3 = Instant::now();
             for (best, t) in times.iter_mut().zip([t1 - t0, t2 - t1, t3 - t2]) {
                 *best = best.min(t.as_secs_f64());

@@ -11,7 +11,7 @@
 //!   `1 / d²` (squared distance), each 11-bin block rescaled to sum to 100.
 
 use crate::error::RegisterError;
-use f2e_geom::{KdTree, NearestNeighbors, Neighbor, PointCloud, Vec3};
+use f2e_geom::{DenseGrid, KdTree, NearestNeighbors, Neighbor, PointCloud, Vec3};
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
@@ -67,11 +67,16 @@ impl FpfhConfig {
     }
 }
 
-/// FPFH of every point of `cloud`, which must carry normals.
+/// FPFH of every point of `cloud`, which must carry normals. The
+/// neighbourhoods come from a [`DenseGrid`] with cells of the feature radius
+/// when the cloud suits one (a depth frame's does), else a [`KdTree`]: the
+/// same neighbours either way.
 pub fn compute_fpfh(cloud: &PointCloud, config: &FpfhConfig) -> Result<Fpfh, RegisterError> {
     check_input(cloud, config)?;
-    let tree = KdTree::new(&cloud.points);
-    compute_fpfh_with_index(cloud, &tree, config)
+    match DenseGrid::new(&cloud.points, config.radius_m) {
+        Some(grid) => compute_fpfh_with_index(cloud, &grid, config),
+        None => compute_fpfh_with_index(cloud, &KdTree::new(&cloud.points), config),
+    }
 }
 
 /// [`compute_fpfh`] with a prebuilt index over `cloud.points`.

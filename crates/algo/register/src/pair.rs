@@ -4,15 +4,15 @@
 //! check that falls back to global registration).
 
 use crate::error::RegisterError;
-use crate::fpfh::{Fpfh, FpfhConfig, compute_fpfh_with_index};
+use crate::fpfh::{Fpfh, FpfhConfig, compute_fpfh};
 use crate::icp::{
     IcpConfig, IcpResult, color_gradients, colored_icp_with, estimate_covariances, gicp_with,
     icp_point_to_plane_with_index,
 };
 use crate::ransac::{GlobalResult, RansacConfig, ransac_fpfh_with_index};
 use f2e_geom::{
-    KdTree, Mat3, Mat6, NearestNeighbors, Neighbor, NormalConfig, PointCloud, Se3, Vec3,
-    estimate_normals_indexed, orient_normals_towards, voxel_downsample,
+    KdTree, LazyKdTree, Mat3, Mat6, NormalConfig, PointCloud, Se3, Vec3, estimate_normals_indexed,
+    orient_normals_towards, voxel_downsample,
 };
 use std::sync::OnceLock;
 
@@ -98,48 +98,10 @@ impl Default for RegistrationConfig {
     }
 }
 
-/// A k-d tree over `points`, built on its first query. ICP searches a
-/// [`f2e_geom::DenseGrid`] it builds per run and only falls back to the
-/// tree when a cloud does not suit one, and FPFH runs only where the
-/// initial guesses fail, so most prepared clouds never need their trees
-/// (building them was a tenth of a recording's trajectory time).
-struct LazyTree<'a> {
-    points: &'a [Vec3],
-    tree: &'a OnceLock<KdTree>,
-}
-
-impl<'a> LazyTree<'a> {
-    fn new(points: &'a [Vec3], tree: &'a OnceLock<KdTree>) -> Self {
-        Self { points, tree }
-    }
-
-    fn get(&self) -> &KdTree {
-        self.tree.get_or_init(|| KdTree::new(self.points))
-    }
-}
-
-impl NearestNeighbors for LazyTree<'_> {
-    fn len(&self) -> usize {
-        self.points.len()
-    }
-    fn knn(&self, query: &Vec3, k: usize, out: &mut Vec<Neighbor>) {
-        self.get().knn(query, k, out);
-    }
-    fn radius(&self, query: &Vec3, radius_m: f64, out: &mut Vec<Neighbor>) {
-        self.get().radius(query, radius_m, out);
-    }
-    fn knn_within(&self, query: &Vec3, k: usize, radius_m: f64, out: &mut Vec<Neighbor>) {
-        self.get().knn_within(query, k, radius_m, out);
-    }
-    fn nearest(&self, query: &Vec3) -> Option<Neighbor> {
-        self.get().nearest(query)
-    }
-    fn nearest_within(&self, query: &Vec3, max_dist_m: f64) -> Option<Neighbor> {
-        self.get().nearest_within(query, max_dist_m)
-    }
-}
-
-/// One pyramid level of a prepared cloud.
+/// One pyramid level of a prepared cloud. Its k-d tree is built on first
+/// use: ICP searches a grid it builds per run and only falls back to the
+/// tree when a cloud does not suit one, so most levels never need it
+/// (building the trees eagerly was a tenth of a recording's trajectory time).
 #[derive(Debug)]
 struct Level {
     cloud: PointCloud,
@@ -160,14 +122,14 @@ pub struct PreparedCloud {
 }
 
 impl Level {
-    fn index(&self) -> LazyTree<'_> {
-        LazyTree::new(&self.cloud.points, &self.tree)
+    fn index(&self) -> LazyKdTree<'_> {
+        LazyKdTree::new(&self.cloud.points, &self.tree)
     }
 }
 
 impl PreparedCloud {
-    fn index(&self) -> LazyTree<'_> {
-        LazyTree::new(&self.cloud.points, &self.tree)
+    fn index(&self) -> LazyKdTree<'_> {
+        LazyKdTree::new(&self.cloud.points, &self.tree)
     }
 
     /// The cloud (with normals).
@@ -187,7 +149,7 @@ impl PreparedCloud {
         if let Some(f) = self.fpfh.get() {
             return Ok(f);
         }
-        let f = compute_fpfh_with_index(&self.cloud, &self.index(), config)?;
+        let f = compute_fpfh(&self.cloud, config)?;
         Ok(self.fpfh.get_or_init(|| f))
     }
 }
@@ -242,7 +204,7 @@ fn prepare_level(
         cloud.clone()
     };
     let tree = OnceLock::new();
-    let index = LazyTree::new(&cloud.points, &tree);
+    let index = LazyKdTree::new(&cloud.points, &tree);
     let covariances = (config.method == LocalMethod::Gicp).then(|| {
         estimate_covariances(
             &cloud,

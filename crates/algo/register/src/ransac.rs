@@ -13,7 +13,7 @@ use crate::fpfh::Fpfh;
 use crate::information::{constraint_ratio, information_from_pairs, inlier_pairs};
 use crate::kabsch::kabsch;
 use crate::matching::{Correspondence, match_features};
-use f2e_geom::{KdTree, Mat6, NearestNeighbors, PointCloud, Se3, Vec3};
+use f2e_geom::{DenseGrid, KdTree, Mat6, NearestNeighbors, PointCloud, Se3, Vec3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -159,8 +159,17 @@ pub fn ransac_fpfh(
     target_fpfh: &Fpfh,
     config: &RansacConfig,
 ) -> Result<GlobalResult, RegisterError> {
-    let tree = KdTree::new(&target.points);
-    ransac_fpfh_with_index(source, source_fpfh, target, target_fpfh, &tree, config)
+    // The index only serves the final evaluation's nearest-within-distance
+    // queries: a grid with cells of that distance when the cloud suits one.
+    match DenseGrid::new(&target.points, config.max_correspondence_distance_m) {
+        Some(grid) => {
+            ransac_fpfh_with_index(source, source_fpfh, target, target_fpfh, &grid, config)
+        }
+        None => {
+            let tree = KdTree::new(&target.points);
+            ransac_fpfh_with_index(source, source_fpfh, target, target_fpfh, &tree, config)
+        }
+    }
 }
 
 /// [`ransac_fpfh`] with a prebuilt index over `target.points`.

@@ -9,7 +9,7 @@
 //! | [`camera`] | [`PinholeCamera`]: projection, back-projection, scaling to another resolution |
 //! | [`point_cloud`] | [`PointCloud`]: points with optional normals and colours |
 //! | [`mesh`] | [`TriangleMesh`]: indexed triangles with optional normals and colours |
-//! | [`nn`] | nearest-neighbour search behind [`NearestNeighbors`]: [`KdTree`], [`DenseGrid`] (bounded queries on dense clouds), [`VoxelHashMap`], [`BruteForce`] (the test oracle) |
+//! | [`nn`] | nearest-neighbour search behind [`NearestNeighbors`]: [`KdTree`], [`DenseGrid`] (bounded queries on dense clouds), [`LazyKdTree`], [`VoxelHashMap`], [`BruteForce`] (the test oracle) |
 //! | [`voxel_downsample`] | Open3D-style voxel-grid averaging |
 //! | [`normals`] | PCA normals from k-nearest or hybrid radius neighbourhoods, oriented to a viewpoint |
 //! | [`testing`] | numeric-Jacobian checks and small fixture meshes used by every crate's tests |
@@ -36,7 +36,7 @@ pub use camera::PinholeCamera;
 pub use error::GeomError;
 pub use lie::{Se3, So3};
 pub use mesh::TriangleMesh;
-pub use nn::{BruteForce, DenseGrid, KdTree, NearestNeighbors, Neighbor, VoxelHashMap};
+pub use nn::{BruteForce, DenseGrid, KdTree, LazyKdTree, NearestNeighbors, Neighbor, VoxelHashMap};
 pub use normals::{
     NormalConfig, estimate_normals, estimate_normals_indexed, orient_normals_towards,
 };

@@ -3,16 +3,19 @@
 //! [`KdTree`] (kiddo) is the general-purpose index, [`DenseGrid`] the fast
 //! one for queries bounded near its cell size on dense clouds (ICP
 //! correspondences, normal neighbourhoods), [`VoxelHashMap`] kiss-icp's
-//! hashed grid, and [`BruteForce`] the oracle every test compares against.
+//! hashed grid, [`LazyKdTree`] a k-d tree built on its first query, and
+//! [`BruteForce`] the oracle every test compares against.
 
 mod brute_force;
 mod dense_grid;
 mod kd_tree;
+mod lazy_kd_tree;
 mod voxel_hash_map;
 
 pub use brute_force::BruteForce;
 pub use dense_grid::DenseGrid;
 pub use kd_tree::KdTree;
+pub use lazy_kd_tree::LazyKdTree;
 pub use voxel_hash_map::VoxelHashMap;
 
 use crate::types::Vec3;

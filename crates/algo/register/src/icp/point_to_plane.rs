@@ -5,7 +5,8 @@ use super::config::{IcpConfig, IcpResult};
 use super::engine::{Objective, System, check_inputs, run};
 use crate::error::RegisterError;
 use crate::information::point_to_plane_jacobian;
-use f2e_geom::{KdTree, Mat3, NearestNeighbors, PointCloud, Se3, Vec3};
+use f2e_geom::{LazyKdTree, Mat3, NearestNeighbors, PointCloud, Se3, Vec3};
+use std::sync::OnceLock;
 
 struct PointToPlane<'a> {
     target_points: &'a [Vec3],
@@ -37,8 +38,10 @@ pub fn icp_point_to_plane(
     config: &IcpConfig,
 ) -> Result<IcpResult, RegisterError> {
     check_inputs(source, target, guess_target_from_source, config)?;
-    let tree = KdTree::new(&target.points);
-    icp_point_to_plane_with_index(source, target, &tree, guess_target_from_source, config)
+    // The loop searches a grid it builds itself; the tree is its fallback.
+    let tree = OnceLock::new();
+    let index = LazyKdTree::new(&target.points, &tree);
+    icp_point_to_plane_with_index(source, target, &index, guess_target_from_source, config)
 }
 
 /// [`icp_point_to_plane`] with a prebuilt index over `target.points`.

@@ -67,7 +67,11 @@ fn every_index_matches_brute_force() {
         let oracle = BruteForce::new(&pts);
         let kd = KdTree::new(&pts);
         let vox = VoxelHashMap::new(&pts, 0.05);
-        let mut indices: Vec<(&str, &dyn NearestNeighbors)> = vec![("kd", &kd), ("voxel", &vox)];
+        let cell = std::sync::OnceLock::new();
+        let lazy = LazyKdTree::new(&pts, &cell);
+        assert!(!lazy.is_built());
+        let mut indices: Vec<(&str, &dyn NearestNeighbors)> =
+            vec![("kd", &kd), ("voxel", &vox), ("lazy kd", &lazy)];
         // The grid refuses empty sets and ones too dense for its cell.
         let grids: Vec<DenseGrid> = [0.01, 0.3]
             .into_iter()
