@@ -10,9 +10,11 @@ face normals, skin to air), negative inside tissue. With the two
 trajectories the plug is first moved into the truth's frame by the rigid
 Umeyama fit of the estimated camera positions to the true ones (what
 `fit2ear eval` does), so a plug from `fit2ear reconstruct` can be checked.
-Prints the share of vertices deeper than 0.3/0.5/1/2 mm and the deepest one.
-The plug is meant to reach the fit allowance (0.2 mm by default) into the
-skin; the nearest-vertex sign is approximate where the nearest truth vertex
+Prints the share of vertices deeper than 0.3/0.5/1/2 mm and the deepest one,
+and, for the vertices that touch the skin (within 0.6 mm of it either way),
+how deep they sit and the share within 0.1 mm of the fit allowance
+(`F2E_FIT_MM`, default 0.2: the plug is meant to reach that far into the
+skin); the nearest-vertex sign is approximate where the nearest truth vertex
 is far away (it is printed).
 """
 import sys, struct, numpy as np
@@ -64,3 +66,12 @@ sd = np.einsum('ij,ij->i', P - V[i], vn[i])
 for t in (0.3, 0.5, 1.0, 2.0):
     print(f"plug vertices deeper than {t} mm in tissue: {100*np.mean(sd < -t*1e-3):.2f} %")
 print(f"deepest {-sd.min()*1e3:.3f} mm at {P[sd.argmin()]*1e3} mm (nearest truth vertex {d[sd.argmin()]*1e3:.3f} mm away)")
+import os
+fit = float(os.environ.get("F2E_FIT_MM", "0.2")) * 1e-3
+touch = np.abs(sd) < 0.6e-3
+depth = -sd[touch]
+if touch.any():
+    q = np.percentile(depth, [5, 50, 95]) * 1e3
+    ok = np.mean(np.abs(depth - fit) <= 1e-4)
+    print(f"touching the skin: {100*np.mean(touch):.1f} % of plug vertices; depth p5/p50/p95 "
+          f"{q[0]:.3f}/{q[1]:.3f}/{q[2]:.3f} mm; within 0.1 mm of the {fit*1e3:.1f} mm allowance: {100*ok:.1f} %")

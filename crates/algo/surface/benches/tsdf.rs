@@ -1,7 +1,15 @@
-//! TSDF integration + marching cubes of 100 frames of 640x480 depth, at
-//! 0.5 mm and 0.25 mm voxels, on an analytic "head + ear" scene (spheres).
+//! TSDF integration + marching cubes of 100 frames of 640x480 depth.
+//!
+//! * `recording/...`: the work of `fit2ear reconstruct`'s tsdf stage on a
+//!   simulated robot recording (f2e_sim, default noise, with colour): the
+//!   frames at their true poses, fused only in the ball around the ear the
+//!   pipeline fuses (`estimate_ear_region` at 35 mm plus a 10 mm margin), at
+//!   the default 0.5 mm voxels, then meshed.
+//! * `tsdf_100_frames_640x480/...`: a stress case, an analytic "head + ear"
+//!   scene (spheres) filling the frames, no ball, at 0.5 and 0.25 mm.
+//!
 //! Run: `cargo bench -p f2e_surface --bench tsdf`. Prints the volume's
-//! memory and the mesh size once per voxel size.
+//! memory and the mesh size once per case.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use f2e_geom::{Mat3, PinholeCamera, Se3, So3, Vec3};
@@ -78,6 +86,56 @@ fn fuse(config: &TsdfConfig, cam: &PinholeCamera, frames: &[Frame]) -> TsdfVolum
     volume
 }
 
+/// The pipeline's ear ball (`f2e_pipeline::reconstruct`: `EAR_CROP_RADIUS_M`
+/// plus `TSDF_REGION_MARGIN_M`), m.
+const PIPELINE_BALL_RADIUS_M: f64 = 0.035 + 0.01;
+
+fn bench_recording(c: &mut Criterion) {
+    let (rec, truth) =
+        f2e_sim::simulate_in_memory(&f2e_sim::SimConfig::robot_default(1)).expect("simulation");
+    let poses: Vec<Se3> = truth.world_from_camera.iter().map(|p| p.1).collect();
+    let region = f2e_surface::estimate_ear_region(&poses, 0.035).expect("ear region");
+    let fuse_recording = || {
+        let mut volume = TsdfVolume::new(&TsdfConfig::default()).expect("valid config");
+        volume
+            .restrict_to_ball(region.center_in_world, PIPELINE_BALL_RADIUS_M)
+            .expect("valid ball");
+        for (f, pose) in rec.frames.iter().zip(&poses) {
+            let rgb = f
+                .image
+                .as_ref()
+                .map(|im| (im.rgb.as_slice(), im.width, im.height));
+            volume
+                .integrate(
+                    &f.depth.depth_m,
+                    f.depth.width,
+                    f.depth.height,
+                    &f.camera,
+                    pose,
+                    rgb,
+                )
+                .expect("valid frame");
+        }
+        volume
+    };
+    let volume = fuse_recording();
+    let mesh = volume.extract_mesh();
+    eprintln!(
+        "recording: {} frames, {} blocks, {:.1} MB, mesh {} vertices {} triangles",
+        rec.frames.len(),
+        volume.block_count(),
+        volume.memory_bytes() as f64 / 1e6,
+        mesh.vertices.len(),
+        mesh.triangles.len()
+    );
+    let mut group = c.benchmark_group("recording");
+    group.sample_size(10);
+    group.bench_function("integrate_and_mesh/robot_seed1_voxel_0.5mm", |b| {
+        b.iter(|| black_box(fuse_recording().extract_mesh()))
+    });
+    group.finish();
+}
+
 fn bench(c: &mut Criterion) {
     let (cam, frames) = scene();
     let mut group = c.benchmark_group("tsdf_100_frames_640x480");
@@ -106,5 +164,5 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+criterion_group!(benches, bench_recording, bench);
 criterion_main!(benches);

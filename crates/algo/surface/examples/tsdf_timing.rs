@@ -1,5 +1,5 @@
 //! Per-phase timing of TSDF fusion on the benchmark's analytic scene, as a
-//! table: `cargo run --release -p f2e_surface --example tsdf_timing`.
+//! table: `cargo run --release -p f2e_surface --example tsdf_timing` (`F2E_COLOR=1`: with colour images).
 //! (The criterion bench `benches/tsdf.rs` is the measurement of record.)
 
 use f2e_geom::{Mat3, PinholeCamera, Se3, So3, Vec3};
@@ -61,6 +61,12 @@ fn main() {
             (depth, pose)
         })
         .collect();
+    // `F2E_COLOR=1`: every frame also carries a colour image (a gradient).
+    let color: Option<Vec<u8>> = std::env::var("F2E_COLOR").is_ok().then(|| {
+        (0..640 * 480)
+            .flat_map(|i| [(i % 640 / 3) as u8, (i / 640 / 2) as u8, (i % 251) as u8])
+            .collect()
+    });
     println!("| voxel | frames | integrate s | mesh s | blocks | memory MB | triangles |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
     // `tsdf_timing 0.5` runs one voxel size (for CPU-time measurements).
@@ -76,8 +82,9 @@ fn main() {
         let mut volume = TsdfVolume::new(&config).expect("config");
         let t0 = Instant::now();
         for (depth, pose) in &frames {
+            let rgb = color.as_ref().map(|c| (c.as_slice(), 640, 480));
             volume
-                .integrate(depth, 640, 480, &cam, pose, None)
+                .integrate(depth, 640, 480, &cam, pose, rgb)
                 .expect("frame");
         }
         let t_int = t0.elapsed().as_secs_f64();
