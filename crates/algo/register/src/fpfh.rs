@@ -11,7 +11,7 @@
 //!   `1 / d²` (squared distance), each 11-bin block rescaled to sum to 100.
 
 use crate::error::RegisterError;
-use f2e_geom::{DenseGrid, KdTree, NearestNeighbors, Neighbor, PointCloud, Vec3};
+use f2e_geom::{DenseGrid, KdTree, NearestNeighbors, Neighbor, PointCloud, Vec3, cmp_neighbors};
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
@@ -91,17 +91,23 @@ pub fn compute_fpfh_with_index(
         .as_deref()
         .ok_or(RegisterError::MissingNormals("cloud for FPFH"))?;
     let points = &cloud.points;
-    // One neighbourhood search per point, shared by both passes.
+    // One neighbourhood search per point, shared by both passes: Open3D's
+    // hybrid search, the nearest `max_neighbors` within the radius (ties to
+    // the lower index), with the nearest one first (the point itself, which
+    // both passes skip). The rest need no order: each SPFH bin adds equal
+    // increments, and the FPFH's weighted sums only change in the last bits.
     let neighborhoods: Vec<Vec<Neighbor>> = points
         .par_iter()
         .map(|p| {
-            // Open3D's hybrid search: the nearest `max_neighbors` within the
-            // radius. `radius` returns them sorted by (distance, index), so
-            // truncating keeps the nearest, ties to the lower index; a radius
-            // search prunes far better than a k = 100 heap.
             let mut out = Vec::with_capacity(config.max_neighbors);
-            index.radius(p, config.radius_m, &mut out);
-            out.truncate(config.max_neighbors);
+            index.radius_unsorted(p, config.radius_m, &mut out);
+            if out.len() > config.max_neighbors {
+                out.select_nth_unstable_by(config.max_neighbors - 1, cmp_neighbors);
+                out.truncate(config.max_neighbors);
+            }
+            if let Some(first) = (0..out.len()).min_by(|&a, &b| cmp_neighbors(&out[a], &out[b])) {
+                out.swap(0, first);
+            }
             out
         })
         .collect();
@@ -165,8 +171,9 @@ fn pair_features(p1: &Vec3, n1: &Vec3, p2: &Vec3, n2: &Vec3) -> [f64; 4] {
 
 /// Bin of a value in `[lo, lo + span]` among 11, clamped as in Open3D.
 fn bin(value: f64, lo: f64, span: f64) -> usize {
-    let h = (11.0 * (value - lo) / span).floor();
-    h.clamp(0.0, 10.0) as usize
+    // Truncation, not floor: the two differ only below 0, which clamps to 0
+    // either way (NaN too: both give bin 0).
+    ((11.0 * (value - lo) / span) as i64).clamp(0, 10) as usize
 }
 
 /// The simplified point feature histogram of point `i` (Open3D `ComputeSPFHFeature`).

@@ -36,7 +36,10 @@ pub use camera::PinholeCamera;
 pub use error::GeomError;
 pub use lie::{Se3, So3};
 pub use mesh::TriangleMesh;
-pub use nn::{BruteForce, DenseGrid, KdTree, LazyKdTree, NearestNeighbors, Neighbor, VoxelHashMap};
+pub use nn::{
+    BruteForce, DenseGrid, KdTree, LazyKdTree, NearestNeighbors, Neighbor, VoxelHashMap,
+    cmp_neighbors,
+};
 pub use normals::{
     NormalConfig, estimate_normals, estimate_normals_indexed, orient_normals_towards,
 };

@@ -46,6 +46,12 @@ pub trait NearestNeighbors: Sync {
     /// All points within `radius_m` (inclusive), into `out` (cleared first).
     fn radius(&self, query: &Vec3, radius_m: f64, out: &mut Vec<Neighbor>);
 
+    /// [`Self::radius`] in an order of the index's choosing (the same for the
+    /// same query): for callers that do not need the sort.
+    fn radius_unsorted(&self, query: &Vec3, radius_m: f64, out: &mut Vec<Neighbor>) {
+        self.radius(query, radius_m, out);
+    }
+
     /// At most `k` nearest points within `radius_m` (Open3D's hybrid search).
     fn knn_within(&self, query: &Vec3, k: usize, radius_m: f64, out: &mut Vec<Neighbor>) {
         self.knn(query, k, out);
@@ -67,15 +73,18 @@ pub trait NearestNeighbors: Sync {
     }
 }
 
-/// Sorts by distance, then index: the order every implementation returns.
-/// (A total order on distinct indices, so the unstable sort, the faster one
-/// on the ~30 neighbours of a normal fit, gives the one result.)
+/// Distance, then index: the order of every index's sorted results.
+pub fn cmp_neighbors(a: &Neighbor, b: &Neighbor) -> std::cmp::Ordering {
+    a.distance_sq
+        .total_cmp(&b.distance_sq)
+        .then(a.index.cmp(&b.index))
+}
+
+/// Sorts by [`cmp_neighbors`]: the order every implementation returns. (A
+/// total order on distinct indices, so the unstable sort, the faster one on
+/// the ~30 neighbours of a normal fit, gives the one result.)
 pub(crate) fn sort_neighbors(out: &mut [Neighbor]) {
-    out.sort_unstable_by(|a, b| {
-        a.distance_sq
-            .total_cmp(&b.distance_sq)
-            .then(a.index.cmp(&b.index))
-    });
+    out.sort_unstable_by(cmp_neighbors);
 }
 
 #[cfg(test)]

@@ -14,9 +14,8 @@
 //! returns, ties to the lower index. Unbounded k-NN queries work too (the
 //! searched ball grows until it holds k points) but are not what it is for.
 
-use super::{NearestNeighbors, Neighbor, sort_neighbors};
+use super::{NearestNeighbors, Neighbor, cmp_neighbors, sort_neighbors};
 use crate::types::Vec3;
-use std::cmp::Ordering;
 
 /// Cells at most per indexed point (plus [`MIN_CELL_BUDGET`]); a grid that
 /// would need more gets wider cells.
@@ -245,21 +244,14 @@ impl DenseGrid {
     }
 }
 
-/// Distance, then index: the order of every index's results.
-fn by_distance_then_index(a: &Neighbor, b: &Neighbor) -> Ordering {
-    a.distance_sq
-        .total_cmp(&b.distance_sq)
-        .then(a.index.cmp(&b.index))
-}
-
-/// Keeps the `k` first of `out` in [`by_distance_then_index`] order, sorted.
+/// Keeps the `k` first of `out` in [`cmp_neighbors`] order, sorted.
 fn keep_nearest(out: &mut Vec<Neighbor>, k: usize) {
     if out.len() > k {
         if k == 0 {
             out.clear();
             return;
         }
-        out.select_nth_unstable_by(k - 1, by_distance_then_index);
+        out.select_nth_unstable_by(k - 1, cmp_neighbors);
         out.truncate(k);
     }
     sort_neighbors(out);
@@ -293,6 +285,11 @@ impl NearestNeighbors for DenseGrid {
         out.clear();
         self.ball_sq(query, radius_m * radius_m, out);
         sort_neighbors(out);
+    }
+
+    fn radius_unsorted(&self, query: &Vec3, radius_m: f64, out: &mut Vec<Neighbor>) {
+        out.clear();
+        self.ball_sq(query, radius_m * radius_m, out);
     }
 
     /// One ball search, then the `k` nearest selected (not sorted in full).

@@ -129,11 +129,15 @@ impl NearestNeighbors for KdTree {
     }
 
     fn radius(&self, query: &Vec3, radius_m: f64, out: &mut Vec<Neighbor>) {
+        self.radius_unsorted(query, radius_m, out);
+        sort_neighbors(out);
+    }
+
+    fn radius_unsorted(&self, query: &Vec3, radius_m: f64, out: &mut Vec<Neighbor>) {
         out.clear();
         let Some(tree) = &self.tree else { return };
         let q = [query.x, query.y, query.z];
-        // Unsorted traversal straight into `out` (no intermediate Vec), then
-        // our one (distance, index) sort.
+        // Unsorted traversal straight into `out` (no intermediate Vec).
         tree.query(&q)
             .within::<SquaredEuclidean<f64>>(radius_m * radius_m)
             .unsorted()
@@ -143,6 +147,5 @@ impl NearestNeighbors for KdTree {
                     distance_sq: r.distance,
                 })
             });
-        sort_neighbors(out);
     }
 }

@@ -96,6 +96,9 @@ fn every_index_matches_brute_force() {
                     oracle.radius(&q, r, &mut a);
                     index.radius(&q, r, &mut b);
                     assert!(same(&a, &b), "{iname} radius {r} on {name}");
+                    index.radius_unsorted(&q, r, &mut b);
+                    b.sort_by(cmp_neighbors);
+                    assert!(same(&a, &b), "{iname} radius_unsorted {r} on {name}");
                     // The voxel map uses the trait's default (k-NN, then a filter).
                     for k in [1, 5, 30].into_iter().filter(|_| iname != "voxel") {
                         oracle.knn_within(&q, k, r, &mut a);
