@@ -1,8 +1,8 @@
 //! Accuracy and speed of f2e_register on simulated recordings (f2e_sim).
 //!
 //! ```text
-//! cargo run --release -p f2e_register --example register_eval -- eval [--seeds 0,1,2] [--frames 40] [--method point-to-plane|gicp|colored]
-//! cargo run --release -p f2e_register --example register_eval -- export DIR [--seed 0] [--frames 40] [--gap 3] [--repeat 1]
+//! cargo run --release -p f2e_register --example register_eval -- eval [--seeds 0,1,2] [--frames 40] [--method point-to-plane|gicp|colored] [--noise FILE]
+//! cargo run --release -p f2e_register --example register_eval -- export DIR [--seed 0] [--frames 40] [--gap 3] [--repeat 1] [--noise FILE]
 //! ```
 //! `eval` registers every pair 1, 3 and 6 frames apart with `register_pair`
 //! (global, then local) on robot and hand captures of each seed and prints
@@ -80,6 +80,20 @@ fn clouds(config: &SimConfig) -> (Vec<PointCloud>, Vec<Se3>) {
     (clouds, poses)
 }
 
+/// `--noise FILE`: a TOML table of `DepthNoiseConfig` fields replacing the
+/// simulator's default depth noise (e.g. `correlated_fraction = 0.0` for
+/// white noise of the same variance, or `enabled = false`).
+fn apply_noise_override(args: &[String], sim: &mut SimConfig) {
+    if let Some(path) = args
+        .iter()
+        .position(|a| a == "--noise")
+        .and_then(|i| args.get(i + 1))
+    {
+        let text = std::fs::read_to_string(path).expect("--noise file");
+        sim.noise = toml::from_str(&text).expect("--noise: a DepthNoiseConfig table");
+    }
+}
+
 fn error(est: &Se3, truth: &Se3) -> (f64, f64) {
     let e = truth.inverse() * *est;
     (e.rotation_angle().to_degrees(), e.translation.norm() * 1e3)
@@ -121,6 +135,7 @@ fn eval(args: &[String]) {
                 SimConfig::hand_default(seed)
             };
             sim.frames = frames;
+            apply_noise_override(args, &mut sim);
             let (clouds, poses) = clouds(&sim);
             let prepared: Vec<PreparedCloud> = clouds
                 .into_iter()
@@ -205,6 +220,7 @@ fn export(args: &[String]) {
         SimConfig::robot_default(seed)
     };
     sim.frames = frames;
+    apply_noise_override(args, &mut sim);
     let (clouds, poses) = clouds(&sim);
     for (k, c) in clouds.iter().enumerate() {
         let mut f = std::io::BufWriter::new(
