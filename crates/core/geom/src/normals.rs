@@ -264,13 +264,7 @@ mod tests {
     /// cap cuts most neighbourhoods.
     #[test]
     fn indexed_normals_equal_the_kd_tree_ones() {
-        let mut state = 3u64;
-        let mut next = move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testing::lcg(3);
         let pts: Vec<Vec3> = (0..6000)
             .map(|_| {
                 let (u, v) = (next() * 0.06, next() * 0.05);

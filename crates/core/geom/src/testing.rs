@@ -92,3 +92,31 @@ pub fn grid_mesh(n: usize, spacing_m: f64) -> TriangleMesh {
     }
     TriangleMesh::new(vertices, triangles)
 }
+
+/// A seeded stream of uniform numbers in [0, 1) (a 64-bit LCG): test
+/// fixtures that must not depend on a random-number crate's version.
+pub fn lcg(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The integer lattice `nx x ny x nz` (z spaced 0.5) with every point
+/// twice: exact distance ties for nearest-neighbour tests.
+pub fn doubled_lattice(nx: usize, ny: usize, nz: usize) -> Vec<Vec3> {
+    let mut grid = Vec::new();
+    for i in 0..nx {
+        for j in 0..ny {
+            for k in 0..nz {
+                grid.push(Vec3::new(i as f64, j as f64, k as f64 * 0.5));
+            }
+        }
+    }
+    let mut doubled = grid.clone();
+    doubled.extend(grid);
+    doubled
+}

@@ -320,16 +320,7 @@ impl NearestNeighbors for DenseGrid {
 mod tests {
     use super::*;
     use crate::nn::BruteForce;
-
-    fn lcg(seed: u64) -> impl FnMut() -> f64 {
-        let mut state = seed;
-        move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::testing::{doubled_lattice, lcg};
 
     /// Table-driven clouds: a surface-like random sheet, an integer grid with
     /// every point twice (exact ties, points exactly at the bound), two far
@@ -342,16 +333,7 @@ mod tests {
                 Vec3::new(u, v, 0.3 + 0.01 * (40.0 * u).sin() + 0.002 * next())
             })
             .collect();
-        let mut grid = Vec::new();
-        for i in 0..6 {
-            for j in 0..5 {
-                for k in 0..4 {
-                    grid.push(Vec3::new(i as f64, j as f64, k as f64 * 0.5));
-                }
-            }
-        }
-        let mut doubled = grid.clone();
-        doubled.extend(grid.iter().copied());
+        let doubled = doubled_lattice(6, 5, 4);
         let mut clusters: Vec<Vec3> = (0..400)
             .map(|i| {
                 let c = if i % 2 == 0 { 0.0 } else { 5.0 };

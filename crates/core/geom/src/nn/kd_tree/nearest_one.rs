@@ -185,24 +185,9 @@ mod tests {
     fn matches_brute_force_with_ties_to_the_lower_index() {
         // A grid with every point twice (exact ties), a NaN, and a
         // pseudo-random cloud.
-        let mut grid = Vec::new();
-        for i in 0..7 {
-            for j in 0..6 {
-                for k in 0..5 {
-                    grid.push(Vec3::new(i as f64, j as f64, k as f64 * 0.5));
-                }
-            }
-        }
-        let mut doubled = grid.clone();
-        doubled.extend(grid.iter().copied());
+        let mut doubled = crate::testing::doubled_lattice(7, 6, 5);
         doubled.insert(3, Vec3::new(f64::NAN, 0.0, 0.0));
-        let mut state = 12345u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testing::lcg(12345);
         let random: Vec<Vec3> = (0..2000)
             .map(|_| Vec3::new(next(), next() * 0.1, next() * 1e-3))
             .collect();
