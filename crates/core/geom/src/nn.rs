@@ -59,6 +59,12 @@ pub trait NearestNeighbors: Sync {
         out.retain(|n| n.distance_sq <= r2);
     }
 
+    /// [`Self::knn_within`]'s neighbours in an order of the index's choosing
+    /// (the same for the same query): for sums over a neighbourhood.
+    fn knn_within_unsorted(&self, query: &Vec3, k: usize, radius_m: f64, out: &mut Vec<Neighbor>) {
+        self.knn_within(query, k, radius_m, out);
+    }
+
     /// The nearest point, if any.
     fn nearest(&self, query: &Vec3) -> Option<Neighbor> {
         let mut out = Vec::with_capacity(1);

@@ -111,7 +111,8 @@ pub fn estimate_normals(
         .points
         .par_iter()
         .map_init(Vec::new, |nbrs, p| {
-            index.knn_within(p, config.max_neighbors, config.radius_m, nbrs);
+            // The sums need the set, not the order.
+            index.knn_within_unsorted(p, config.max_neighbors, config.radius_m, nbrs);
             if nbrs.len() < 3 {
                 return Vec3::z();
             }
@@ -129,8 +130,9 @@ pub fn estimate_normals(
 
 /// [`estimate_normals`] on the index it runs fastest on: a [`DenseGrid`]
 /// with cells of the search radius when the cloud suits one (dense and
-/// spread out, as a depth frame's cloud is), else a [`KdTree`]. Both return
-/// the same sorted neighbourhoods, so the normals are the same.
+/// spread out, as a depth frame's cloud is), else a [`KdTree`]. Both find
+/// the same neighbourhoods, so the normals agree to rounding (the sums run
+/// in each index's own order).
 pub fn estimate_normals_indexed(cloud: &PointCloud, config: &NormalConfig) -> Vec<Vec3> {
     match DenseGrid::new(&cloud.points, config.radius_m) {
         Some(grid) => estimate_normals(cloud, &grid, config),
@@ -259,9 +261,9 @@ mod tests {
         }
     }
 
-    /// The grid path gives the k-d tree path's normals bit for bit (same
-    /// sorted neighbourhoods, same sums) on a noisy sheet where the 30-point
-    /// cap cuts most neighbourhoods.
+    /// The grid path gives the k-d tree path's normals to rounding (same
+    /// neighbourhoods, summed in another order) on a noisy sheet where the
+    /// 30-point cap cuts most neighbourhoods.
     #[test]
     fn indexed_normals_equal_the_kd_tree_ones() {
         let mut next = crate::testing::lcg(3);
@@ -275,6 +277,10 @@ mod tests {
         let config = NormalConfig::default();
         assert!(DenseGrid::new(&cloud.points, config.radius_m).is_some());
         let by_tree = estimate_normals(&cloud, &KdTree::new(&cloud.points), &config);
-        assert_eq!(estimate_normals_indexed(&cloud, &config), by_tree);
+        let by_grid = estimate_normals_indexed(&cloud, &config);
+        for (g, t) in by_grid.iter().zip(&by_tree) {
+            // The same orientation too: both come from the same eigen-solve.
+            assert!((g - t).norm() < 1e-9, "{g} vs {t}");
+        }
     }
 }

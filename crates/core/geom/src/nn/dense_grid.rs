@@ -244,19 +244,6 @@ impl DenseGrid {
     }
 }
 
-/// Keeps the `k` first of `out` in [`cmp_neighbors`] order, sorted.
-fn keep_nearest(out: &mut Vec<Neighbor>, k: usize) {
-    if out.len() > k {
-        if k == 0 {
-            out.clear();
-            return;
-        }
-        out.select_nth_unstable_by(k - 1, cmp_neighbors);
-        out.truncate(k);
-    }
-    sort_neighbors(out);
-}
-
 impl NearestNeighbors for DenseGrid {
     fn len(&self) -> usize {
         self.len
@@ -292,14 +279,23 @@ impl NearestNeighbors for DenseGrid {
         self.ball_sq(query, radius_m * radius_m, out);
     }
 
-    /// One ball search, then the `k` nearest selected (not sorted in full).
+    /// One ball search, then the `k` nearest selected and sorted.
     fn knn_within(&self, query: &Vec3, k: usize, radius_m: f64, out: &mut Vec<Neighbor>) {
+        self.knn_within_unsorted(query, k, radius_m, out);
+        sort_neighbors(out);
+    }
+
+    /// One ball search, then the `k` nearest selected, left unsorted.
+    fn knn_within_unsorted(&self, query: &Vec3, k: usize, radius_m: f64, out: &mut Vec<Neighbor>) {
         out.clear();
         if k == 0 || radius_m.is_nan() || radius_m < 0.0 {
             return;
         }
         self.ball_sq(query, radius_m * radius_m, out);
-        keep_nearest(out, k);
+        if out.len() > k {
+            out.select_nth_unstable_by(k - 1, cmp_neighbors);
+            out.truncate(k);
+        }
     }
 
     fn nearest(&self, query: &Vec3) -> Option<Neighbor> {

@@ -104,6 +104,12 @@ fn every_index_matches_brute_force() {
                         oracle.knn_within(&q, k, r, &mut a);
                         index.knn_within(&q, k, r, &mut b);
                         assert!(same(&a, &b), "{iname} knn_within k={k} r={r} on {name}");
+                        index.knn_within_unsorted(&q, k, r, &mut b);
+                        b.sort_by(cmp_neighbors);
+                        assert!(
+                            same(&a, &b),
+                            "{iname} knn_within_unsorted k={k} r={r} on {name}"
+                        );
                     }
                 }
                 assert_eq!(
