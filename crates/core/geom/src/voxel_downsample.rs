@@ -39,18 +39,19 @@ pub fn voxel_downsample(cloud: &PointCloud, voxel_size_m: f64) -> Result<PointCl
     let packable = keys
         .iter()
         .all(|k| k.iter().all(|&v| (-BIAS..BIAS).contains(&v)));
-    let mut order: Vec<u32> = (0..finite.len() as u32).collect();
-    if packable {
+    let order: Vec<u32> = if packable {
         let pack = |k: &[i64; 3]| {
             (((k[0] + BIAS) as u64) << 42) | (((k[1] + BIAS) as u64) << 21) | (k[2] + BIAS) as u64
         };
         let mut packed: Vec<(u64, u32)> =
             keys.iter().zip(0u32..).map(|(k, j)| (pack(k), j)).collect();
         packed.sort_unstable();
-        order = packed.into_iter().map(|(_, j)| j).collect();
+        packed.into_iter().map(|(_, j)| j).collect()
     } else {
+        let mut order: Vec<u32> = (0..finite.len() as u32).collect();
         order.sort_unstable_by_key(|&j| (keys[j as usize], j));
-    }
+        order
+    };
     #[derive(Default)]
     struct Acc {
         p: Vec3,
