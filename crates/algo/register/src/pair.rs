@@ -9,7 +9,7 @@ use crate::icp::{
     IcpConfig, IcpResult, color_gradients, colored_icp_with, estimate_covariances, gicp_with,
     icp_point_to_plane_with_index,
 };
-use crate::ransac::{GlobalResult, RansacConfig, ransac_fpfh_with_index};
+use crate::ransac::{GlobalResult, RansacConfig, ransac_fpfh};
 use f2e_geom::{
     KdTree, LazyKdTree, Mat3, Mat6, NormalConfig, PointCloud, Se3, Vec3, estimate_normals_indexed,
     orient_normals_towards, voxel_downsample,
@@ -110,12 +110,11 @@ struct Level {
     gradients: Option<Vec<Vec3>>,
 }
 
-/// A cloud ready for registration: normals, kd-trees, features and the
+/// A cloud ready for registration: normals, features (on first use) and the
 /// pyramid, computed once and reused for every pair it takes part in.
 #[derive(Debug)]
 pub struct PreparedCloud {
     cloud: PointCloud,
-    tree: OnceLock<KdTree>,
     /// FPFH, computed on first use (see [`PreparedCloud::features`]).
     fpfh: OnceLock<Fpfh>,
     levels: Vec<Level>,
@@ -128,10 +127,6 @@ impl Level {
 }
 
 impl PreparedCloud {
-    fn index(&self) -> LazyKdTree<'_> {
-        LazyKdTree::new(&self.cloud.points, &self.tree)
-    }
-
     /// The cloud (with normals).
     pub fn cloud(&self) -> &PointCloud {
         &self.cloud
@@ -187,7 +182,6 @@ pub fn prepare(
         .collect::<Result<_, _>>()?;
     Ok(PreparedCloud {
         cloud,
-        tree: OnceLock::new(),
         fpfh: OnceLock::new(),
         levels,
     })
@@ -308,14 +302,7 @@ fn global_then_local(
         source.features(&config.fpfh)?,
         target.features(&config.fpfh)?,
     );
-    let global = ransac_fpfh_with_index(
-        &source.cloud,
-        fs,
-        &target.cloud,
-        ft,
-        &target.index(),
-        &config.ransac,
-    )?;
+    let global = ransac_fpfh(&source.cloud, fs, &target.cloud, ft, &config.ransac)?;
     let local = refine(source, target, &global.target_from_source, config)?;
     Ok(finish(source, target, local, true, Some(global), config))
 }
