@@ -101,10 +101,7 @@ fn bench_recording(c: &mut Criterion) {
             .restrict_to_ball(region.center_in_world, PIPELINE_BALL_RADIUS_M)
             .expect("valid ball");
         for (f, pose) in rec.frames.iter().zip(&poses) {
-            let rgb = f
-                .image
-                .as_ref()
-                .map(|im| (im.rgb.as_slice(), im.width, im.height));
+            let rgb = f.rgb_view();
             volume
                 .integrate(
                     &f.depth.depth_m,

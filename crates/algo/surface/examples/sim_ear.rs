@@ -55,10 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t0 = Instant::now();
         let mut views: Vec<(PinholeCamera, Se3)> = Vec::new();
         for (frame, (_, pose)) in rec.frames.iter().zip(&truth.world_from_camera) {
-            let rgb = frame
-                .image
-                .as_ref()
-                .map(|im| (im.rgb.as_slice(), im.width, im.height));
+            let rgb = frame.rgb_view();
             volume.integrate(
                 &frame.depth.depth_m,
                 frame.depth.width,

@@ -340,10 +340,7 @@ fn fuse(
         )
         .map_err(|e| PipelineError::stage("tsdf", e))?;
     for (frame, pose) in rec.frames.iter().zip(poses) {
-        let rgb = frame
-            .image
-            .as_ref()
-            .map(|im| (im.rgb.as_slice(), im.width, im.height));
+        let rgb = frame.rgb_view();
         volume
             .integrate(
                 &frame.depth.depth_m,

@@ -185,10 +185,7 @@ fn prepare_clouds(
                 index: f.index,
                 message: e.to_string(),
             };
-            let rgb = f
-                .image
-                .as_ref()
-                .map(|im| (im.rgb.as_slice(), im.width, im.height));
+            let rgb = f.rgb_view();
             let cloud = depth_to_cloud(
                 &f.depth.depth_m,
                 f.depth.width,

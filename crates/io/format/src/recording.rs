@@ -92,6 +92,16 @@ pub struct Frame {
     pub image: Option<RgbImage>,
 }
 
+impl Frame {
+    /// The colour image as `(interleaved RGB bytes, width, height)`, the
+    /// form the TSDF and depth-to-cloud take.
+    pub fn rgb_view(&self) -> Option<(&[u8], u32, u32)> {
+        self.image
+            .as_ref()
+            .map(|im| (im.rgb.as_slice(), im.width, im.height))
+    }
+}
+
 /// One IMU row, converted to SI units in the device (IMU) frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImuSample {

@@ -110,10 +110,7 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
             );
             continue;
         };
-        let rgb = frame
-            .image
-            .as_ref()
-            .map(|im| (im.rgb.as_slice(), im.width, im.height));
+        let rgb = frame.rgb_view();
         volume
             .integrate(
                 &frame.depth.depth_m,
