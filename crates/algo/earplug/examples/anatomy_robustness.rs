@@ -22,6 +22,7 @@ fn main() {
     let mut subjects: Vec<usize> = (1..=12).collect();
     let mut sides = vec![Side::Left, Side::Right];
     let (mut tilt_deg, mut offset_mm) = (25.0f64, 8.0f64);
+    let mut csv = false;
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -29,6 +30,7 @@ fn main() {
             "--sides" => sides = sim_ear::parse_sides(&it.next().unwrap()),
             "--tilt-deg" => tilt_deg = it.next().unwrap().parse().unwrap(),
             "--offset-mm" => offset_mm = it.next().unwrap().parse().unwrap(),
+            "--csv" => csv = true,
             other => panic!("unknown argument {other}"),
         }
     }
@@ -59,6 +61,10 @@ fn main() {
             }
             for (name, hint) in hints {
                 total += 1;
+                if csv {
+                    print_candidates(&ear, &name, hint.as_ref());
+                    continue;
+                }
                 match detect_anatomy(&ear.mesh, hint.as_ref()) {
                     Ok(a) => {
                         let e = (a.canal_entrance - lm.canal_entrance).norm() * 1e3;
@@ -88,5 +94,39 @@ fn main() {
     );
     if !failures.is_empty() {
         println!("missed: {}", failures.join(", "));
+    }
+}
+
+/// One CSV row per canal candidate: the features the detector scores on and
+/// the candidate's errors against the landmarks.
+fn print_candidates(ear: &sim_ear::SimEar, hint_name: &str, hint: Option<&EarHint>) {
+    let lm = ear.scene.landmarks;
+    let Ok(search) = f2e_earplug::canal_candidates(&ear.mesh, hint) else {
+        return;
+    };
+    let (c, n) = (search.center, search.outward);
+    for (k, t) in search.candidates.iter().enumerate() {
+        let rel = t.entrance - c;
+        let offset = t.entrance - lm.canal_entrance;
+        println!(
+            "csv,{} {},{k},{},{},{},{},{},{},{},{},{},{},{}",
+            ear.label,
+            hint_name,
+            t.seed_rank,
+            t.score,
+            t.seen_depth_m * 1e3,
+            t.radius_m * 1e3,
+            t.ring_coverage,
+            (-t.axis.dot(&n)).clamp(-1.0, 1.0).acos().to_degrees(),
+            (rel - n * rel.dot(&n)).norm() * 1e3,
+            (ear.mesh.vertices[t.deepest_vertex] - c).dot(&n) * 1e3,
+            offset.norm() * 1e3,
+            offset.dot(&lm.canal_axis) * 1e3,
+            t.axis
+                .dot(&lm.canal_axis)
+                .clamp(-1.0, 1.0)
+                .acos()
+                .to_degrees(),
+        );
     }
 }

@@ -5,8 +5,8 @@
 //! 2. the deepest point (along -outward) near the centre is inside the canal
 //!    when the outward is right; as it is rough, the deepest points under
 //!    the outward tilted by 15 and 30 degrees in 8 azimuths are tried too,
-//!    and the most canal-like track (longest narrow tube, near the centre)
-//!    wins; of the tracks that reach its canal, the one seeded closest to the
+//!    and the most canal-like track (a narrow tube running into the head
+//!    whose start lies deepest, near the centre) wins; of the tracks that reach its canal, the one seeded closest to the
 //!    rough outward is measured (oblique slices misplace the entrance);
 //! 3. the canal: 1 mm slices along the axis, outward from the deepest point;
 //!    while a slice is a narrow ring it is canal; its centroids give the axis
@@ -83,26 +83,79 @@ const CANAL_MIN_RADIUS_M: f64 = 1.2e-3;
 /// See [`CANAL_MIN_RADIUS_M`].
 const CANAL_PLAUSIBLE_RADIUS_M: f64 = 7e-3;
 /// Tracks whose slabs hold skin in fewer of the azimuth sectors than this
-/// share (median) are creases or sheets, not a tube.
-const CANAL_MIN_RING_COVERAGE: f64 = 0.6;
+/// share (median) are creases, sheets or grooves, not a tube (6 of 8
+/// sectors: on reconstructed simulated ears the grooves beside the pinna
+/// cover 5 of 8 around their centroid track, the canals 6 to 8).
+const CANAL_MIN_RING_COVERAGE: f64 = 0.7;
 /// A tube tracked longer than this is a groove (behind the pinna, along
 /// the helix), not the canal: the whole adult canal is about 25 mm
 /// (`domain-facts.md` §5; the complete canal of S08 L's simulated ear
 /// tracks 18.6-22.9 mm, a groove beside it 39-41 mm), m.
 const CANAL_MAX_SEEN_DEPTH_M: f64 = 32e-3;
-/// Seen canal depth beyond this does not make a track more canal-like, m.
-const CANAL_SCORE_DEPTH_CAP_M: f64 = 12e-3;
+/// Empty slabs a canal track bridges (a gap in the scanned canal wall).
+const GAP_SLABS: usize = 2;
+/// Tracks whose scores differ by less than this are equally deep: the one
+/// seeded closest to the rough outward wins, m.
+const SCORE_TIE_M: f64 = 0.5e-3;
 /// Tracks whose entrances are closer than this found the same canal, m.
 const SAME_CANAL_M: f64 = 5e-3;
+/// Score gained per metre of tube seen, up to [`CANAL_SCORE_SEEN_CAP_M`].
+const SEEN_CREDIT: f64 = 0.5;
+/// Tube seen beyond this earns no more score: a scan sees a few mm of
+/// canal, and a track that runs on for 15-30 mm has left the canal through
+/// the concha or follows a groove, m.
+const CANAL_SCORE_SEEN_CAP_M: f64 = 8e-3;
 /// Score lost per metre of entrance distance from the centre, across the outward.
-const OFF_CENTRE_PENALTY: f64 = 0.25;
+const OFF_CENTRE_PENALTY: f64 = 0.05;
+/// A track whose axis leans further than this from the rough inward
+/// direction runs along the side of the head (a groove, or out of the canal
+/// through the concha), not into it. On 96 reconstructed simulated ear
+/// models the tracks in the canal leaned 8-41 degrees from the rough inward
+/// (the canal's own lean plus the rough outward's 4-11 degree error), the
+/// wrong tracks a median of 46 and up to 86; a rough outward 25 degrees off
+/// adds its error to the canal's lean.
+const CANAL_MAX_INWARD_ANGLE_DEG: f64 = 65.0;
 
-/// Finds the canal entrance and axis and the concha of `ear` (metres, normals
-/// skin to air). Without a hint the centroid and mean normal stand in.
-pub fn detect_anatomy(
+/// One canal track of the multi-start search: a narrow tube followed from
+/// the deepest point under one seed outward until it widens.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct CanalCandidate {
+    /// Where the tube widens into the concha, m.
+    pub entrance: Vec3,
+    /// Unit direction into the head.
+    pub axis: Vec3,
+    /// Median slab radius, m.
+    pub radius_m: f64,
+    /// Tracked length past the entrance, m.
+    pub seen_depth_m: f64,
+    /// Median share of azimuth sectors holding skin around the track.
+    pub ring_coverage: f64,
+    /// How canal-like (larger is better; `-inf` when it cannot be a canal).
+    pub score: f64,
+    /// Seed: 0 is the rough outward, larger ranks are tilted further.
+    pub seed_rank: usize,
+    /// The deepest vertex the track started from.
+    pub deepest_vertex: usize,
+}
+
+/// The multi-start canal search's outcome.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct CanalSearch {
+    /// Every track, best first (the winner's canal measured by the track
+    /// seeded closest to the rough outward), implausible ones (score `-inf`) last.
+    pub candidates: Vec<CanalCandidate>,
+    /// The rough ear centre the search was made around, m.
+    pub center: Vec3,
+    /// The rough outward direction (unit).
+    pub outward: Vec3,
+}
+
+/// Every canal track of the multi-start search on `ear`. Errors only when
+/// no track could be started at all.
+pub fn canal_candidates(
     ear: &TriangleMesh,
     hint: Option<&EarHint>,
-) -> Result<EarAnatomy, EarplugError> {
+) -> Result<CanalSearch, EarplugError> {
     ear.validate()
         .map_err(|e| EarplugError::InvalidMesh(e.to_string()))?;
     if ear.triangles.is_empty() {
@@ -119,9 +172,7 @@ pub fn detect_anatomy(
     // only if the outward is close; under a tilted one it may be a crevice or
     // the canal's far wall. Each candidate outward gives a deepest point and a
     // canal track; the most canal-like track wins.
-    // (score, canal, deepest vertex, seed rank: 0 is the rough outward,
-    // larger ranks are tilted further).
-    let mut tracks: Vec<(f64, Canal, usize, usize)> = Vec::new();
+    let mut tracks: Vec<CanalCandidate> = Vec::new();
     let mut tried = Vec::new();
     let mut first_error = None;
     for (rank, seed_outward) in seed_directions(&outward).into_iter().enumerate() {
@@ -140,12 +191,16 @@ pub fn detect_anatomy(
         }
         tried.push(deepest);
         match fit_canal(&points, &ear.vertices[deepest], &seed_outward) {
-            Ok(canal) => {
-                let score = canal_score(&canal, &center, &outward);
-                if score.is_finite() {
-                    tracks.push((score, canal, deepest, rank));
-                }
-            }
+            Ok(canal) => tracks.push(CanalCandidate {
+                entrance: canal.entrance,
+                axis: canal.axis,
+                radius_m: canal.radius_m,
+                seen_depth_m: canal.seen_depth_m,
+                ring_coverage: canal.ring_coverage,
+                score: canal_score(&canal, &ear.vertices[deepest], &center, &outward),
+                seed_rank: rank,
+                deepest_vertex: deepest,
+            }),
             Err(e) => {
                 first_error.get_or_insert(e);
             }
@@ -156,21 +211,60 @@ pub fn detect_anatomy(
             "no surface near the ear centre".into(),
         ));
     }
-    tracks.sort_by(|a, b| b.0.total_cmp(&a.0));
+    if tracks.is_empty() {
+        return Err(first_error.unwrap_or_else(|| {
+            EarplugError::AnatomyNotFound("no canal-like track near the ear centre".into())
+        }));
+    }
+    tracks.sort_by(|a, b| b.score.total_cmp(&a.score));
+    // Equally deep starts (the same canal end, reached under two seeds) may
+    // be followed out in different ways: trust the less tilted seed.
+    if let Some(top) = tracks.first().map(|t| t.score).filter(|s| s.is_finite())
+        && let Some(k) = (0..tracks.len())
+            .filter(|&k| tracks[k].score >= top - SCORE_TIE_M)
+            .min_by_key(|&k| tracks[k].seed_rank)
+    {
+        let chosen = tracks.remove(k);
+        tracks.insert(0, chosen);
+    }
     // Slices across a tilted seed cut the canal obliquely and misplace where
     // it widens: of the tracks that found the winner's canal, the one seeded
     // closest to the rough outward measures it.
-    if let Some(winner) = tracks.first().map(|t| t.1.entrance)
+    if let Some(winner) = tracks
+        .first()
+        .filter(|t| t.score.is_finite())
+        .map(|t| t.entrance)
         && let Some(best) = (0..tracks.len())
-            .filter(|&k| (tracks[k].1.entrance - winner).norm() < SAME_CANAL_M)
-            .min_by_key(|&k| tracks[k].3)
+            .filter(|&k| {
+                tracks[k].score.is_finite() && (tracks[k].entrance - winner).norm() < SAME_CANAL_M
+            })
+            .min_by_key(|&k| tracks[k].seed_rank)
     {
         let chosen = tracks.remove(best);
         tracks.insert(0, chosen);
     }
+    Ok(CanalSearch {
+        candidates: tracks,
+        center,
+        outward,
+    })
+}
+
+/// Finds the canal entrance and axis and the concha of `ear` (metres, normals
+/// skin to air). Without a hint the centroid and mean normal stand in.
+pub fn detect_anatomy(
+    ear: &TriangleMesh,
+    hint: Option<&EarHint>,
+) -> Result<EarAnatomy, EarplugError> {
+    let CanalSearch {
+        candidates,
+        outward,
+        ..
+    } = canal_candidates(ear, hint)?;
     let mut concha_error = None;
-    for (_, canal, deepest, _) in &tracks {
-        match fit_concha(ear, canal, &outward, *deepest) {
+    for canal in candidates.iter().filter(|t| t.score.is_finite()) {
+        tracing::debug!(?canal, "canal track");
+        match fit_concha(ear, canal, &outward, canal.deepest_vertex) {
             Ok(concha) => {
                 return Ok(EarAnatomy {
                     canal_entrance: canal.entrance,
@@ -187,7 +281,7 @@ pub fn detect_anatomy(
             }
         }
     }
-    Err(concha_error.or(first_error).unwrap_or_else(|| {
+    Err(concha_error.unwrap_or_else(|| {
         EarplugError::AnatomyNotFound("no canal-like track near the ear centre".into())
     }))
 }
@@ -209,18 +303,31 @@ fn seed_directions(outward: &Vec3) -> Vec<Vec3> {
 }
 
 /// How canal-like a track is (larger is better; not finite when it cannot
-/// be a canal): the length of narrow tube seen, less a penalty for the
-/// entrance's distance from the centre across the outward.
-fn canal_score(canal: &Canal, center: &Vec3, outward: &Vec3) -> f64 {
+/// be a canal): how deep below the rough centre, along the rough outward,
+/// the track starts, plus a credit for the tube seen (capped), less a small
+/// penalty for the entrance's distance from the centre across the outward.
+/// The canal is the deepest cavity of the ear seen from outside. Scoring by
+/// the length of tube seen alone picked the wrong track on 24 of 96
+/// reconstructed simulated ear models; this score on 1 of them, and on 14
+/// of 144 true ear surfaces with hints up to 25 degrees and 8 mm off
+/// (`anatomy_batch` example of `f2e_pipeline`, `anatomy_robustness` here;
+/// the weights were chosen on those same sets).
+fn canal_score(canal: &Canal, tip: &Vec3, center: &Vec3, outward: &Vec3) -> f64 {
+    let inward_deg = (-canal.axis.dot(outward))
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees();
     if !(CANAL_MIN_RADIUS_M..=CANAL_PLAUSIBLE_RADIUS_M).contains(&canal.radius_m)
         || canal.ring_coverage < CANAL_MIN_RING_COVERAGE
         || canal.seen_depth_m > CANAL_MAX_SEEN_DEPTH_M
+        || inward_deg > CANAL_MAX_INWARD_ANGLE_DEG
     {
         return f64::NEG_INFINITY;
     }
     let rel = canal.entrance - center;
     let off_axis = (rel - outward * rel.dot(outward)).norm();
-    canal.seen_depth_m.min(CANAL_SCORE_DEPTH_CAP_M) - OFF_CENTRE_PENALTY * off_axis
+    -(tip - center).dot(outward) + SEEN_CREDIT * canal.seen_depth_m.min(CANAL_SCORE_SEEN_CAP_M)
+        - OFF_CENTRE_PENALTY * off_axis
 }
 
 fn rough_frame(ear: &TriangleMesh, hint: Option<&EarHint>) -> Result<(Vec3, Vec3), EarplugError> {
@@ -333,8 +440,13 @@ fn fit_canal(points: &[Vec3], tip: &Vec3, outward: &Vec3) -> Result<Canal, Earpl
     let max_steps = (2.0 * CANAL_SEARCH_M / SLICE_M) as usize;
     let mut entrance = None;
     for step in 0..max_steps {
-        let guess = center + dir * SLICE_M;
-        let Some(sl) = slab(points, &guess, &dir) else {
+        // A slab with no skin is a gap in the scan (a ring of canal wall no
+        // camera saw) when skin follows within a few slabs; else the open end.
+        let found = (1..=1 + GAP_SLABS).find_map(|k| {
+            let guess = center + dir * (k as f64 * SLICE_M);
+            slab(points, &guess, &dir).map(|sl| (guess, sl))
+        });
+        let Some((guess, sl)) = found else {
             entrance = Some(center);
             break;
         };
@@ -389,19 +501,130 @@ fn fit_canal(points: &[Vec3], tip: &Vec3, outward: &Vec3) -> Result<Canal, Earpl
         .unwrap_or(-outward);
     radii.sort_by(f64::total_cmp);
     coverages.sort_by(f64::total_cmp);
+    let (entrance, axis, radius_m) = refine_canal(points, &entrance, &axis, seen).unwrap_or((
+        entrance,
+        axis,
+        radii[radii.len() / 2],
+    ));
     Ok(Canal {
         entrance,
         axis,
-        radius_m: radii[radii.len() / 2],
+        radius_m,
         seen_depth_m: seen + SKIP_DEEP_SLICES as f64 * SLICE_M,
         ring_coverage: coverages[coverages.len() / 2],
     })
 }
 
+/// Rounds of re-slicing across the refined axis.
+const REFINE_ROUNDS: usize = 2;
+/// Points farther than this from a slab's first circle are left out of its refit, m.
+const CIRCLE_INLIER_BAND_M: f64 = 1e-3;
+/// A slab's circle counts when its points lie this close to it (RMS), m.
+const CIRCLE_MAX_RMS_M: f64 = 0.4e-3;
+/// A slab's circle counts when its points span this many of the
+/// [`RING_SECTORS`] around its centre (a 135 degree arc): a shorter arc
+/// does not fix the centre.
+const CIRCLE_MIN_SECTORS: usize = 3;
+/// The refinement may move the entrance across the axis this far at most, m.
+const REFINE_MAX_SHIFT_M: f64 = 5e-3;
+/// ... and turn the axis this far at most, degrees.
+const REFINE_MAX_TURN_DEG: f64 = 30.0;
+
+/// The canal's centreline from circles fitted to its cross-sections: a
+/// scan sees the canal from outside, often only its far wall, and the
+/// centroid of a half ring lies towards the wall (by 2-3 mm, a 3 mm lateral
+/// error of the entrance on reconstructed simulated ears; `circle_fit`). The
+/// canal is sliced across `axis` every [`SLICE_M`] from the entrance to
+/// [`AXIS_DEPTH_M`] (or as deep as it was seen); a line through the circle
+/// centres gives the axis and, where it crosses the entrance's slab, the
+/// entrance; their median radius the canal radius. `None` (keep the
+/// centroid track) when fewer than 3 slabs give a circle or the change is
+/// implausibly large.
+fn refine_canal(
+    points: &[Vec3],
+    entrance: &Vec3,
+    axis: &Vec3,
+    seen_m: f64,
+) -> Option<(Vec3, Vec3, f64)> {
+    let (mut entrance_r, mut axis_r) = (*entrance, *axis);
+    let mut radius = None;
+    let slabs = (seen_m.min(AXIS_DEPTH_M) / SLICE_M).floor() as usize;
+    for _ in 0..REFINE_ROUNDS {
+        let (e1, e2) = orthonormal_pair(&axis_r);
+        // (depth, centre across the axis, radius) of each slab with a circle.
+        let mut samples: Vec<(f64, [f64; 2], f64)> = Vec::new();
+        for k in 0..slabs {
+            let t = (k as f64 + 0.5) * SLICE_M;
+            let pts: Vec<[f64; 2]> = points
+                .iter()
+                .filter_map(|p| {
+                    let rel = p - entrance_r;
+                    if (rel.dot(&axis_r) - t).abs() > 0.5 * SLICE_M {
+                        return None;
+                    }
+                    let (x, y) = (rel.dot(&e1), rel.dot(&e2));
+                    (x.hypot(y) < CANAL_MAX_RADIUS_M).then_some([x, y])
+                })
+                .collect();
+            let Some(c) = crate::circle_fit::fit_circle(&pts, CIRCLE_INLIER_BAND_M) else {
+                continue;
+            };
+            if !(CANAL_MIN_RADIUS_M..=CANAL_PLAUSIBLE_RADIUS_M).contains(&c.radius)
+                || c.rms > CIRCLE_MAX_RMS_M
+            {
+                continue;
+            }
+            let mut sectors = [false; RING_SECTORS];
+            for p in &pts {
+                let (x, y) = (p[0] - c.center[0], p[1] - c.center[1]);
+                if (x.hypot(y) - c.radius).abs() <= CIRCLE_INLIER_BAND_M {
+                    let a = y.atan2(x) + std::f64::consts::PI;
+                    let k = (a / std::f64::consts::TAU * RING_SECTORS as f64) as usize;
+                    sectors[k.min(RING_SECTORS - 1)] = true;
+                }
+            }
+            if sectors.iter().filter(|&&s| s).count() >= CIRCLE_MIN_SECTORS {
+                samples.push((t, c.center, c.radius));
+            }
+        }
+        if samples.len() < 3 {
+            break;
+        }
+        // Lateral offsets linear in depth: u = u0 + u1 t, v = v0 + v1 t.
+        let n = samples.len() as f64;
+        let mt = samples.iter().map(|s| s.0).sum::<f64>() / n;
+        let stt = samples.iter().map(|s| (s.0 - mt).powi(2)).sum::<f64>();
+        if stt <= 0.0 {
+            break;
+        }
+        let line = |i: usize| {
+            let m = samples.iter().map(|s| s.1[i]).sum::<f64>() / n;
+            let slope = samples
+                .iter()
+                .map(|s| (s.0 - mt) * (s.1[i] - m))
+                .sum::<f64>()
+                / stt;
+            (m - slope * mt, slope)
+        };
+        let ((u0, u1), (v0, v1)) = (line(0), line(1));
+        entrance_r += e1 * u0 + e2 * v0;
+        axis_r = (axis_r + e1 * u1 + e2 * v1).normalize();
+        let mut radii: Vec<f64> = samples.iter().map(|s| s.2).collect();
+        radii.sort_by(f64::total_cmp);
+        radius = Some(radii[radii.len() / 2]);
+    }
+    let radius = radius?;
+    let shift = entrance_r - entrance;
+    let lateral = (shift - axis * shift.dot(axis)).norm();
+    let turn_deg = axis_r.dot(axis).clamp(-1.0, 1.0).acos().to_degrees();
+    (lateral <= REFINE_MAX_SHIFT_M && turn_deg <= REFINE_MAX_TURN_DEG)
+        .then_some((entrance_r, axis_r, radius))
+}
+
 /// The concha centre (on the faceplate plane) and radius.
 fn fit_concha(
     ear: &TriangleMesh,
-    canal: &Canal,
+    canal: &CanalCandidate,
     outward: &Vec3,
     deepest: usize,
 ) -> Result<(Vec3, f64), EarplugError> {

@@ -183,7 +183,8 @@ pub struct EarplugResult {
     pub volume_m3: f64,
     /// Axis-aligned bounding size, m.
     pub bounding_size_m: Vec3,
-    /// Measured depth of the plug past the canal entrance along the canal axis, m.
+    /// Measured depth of the plug past the canal entrance along the canal
+    /// axis, over its surface inside the canal's bound, m.
     pub canal_length_m: f64,
     /// Smallest wall thickness (inward ray from each vertex to the opposite
     /// wall) away from the faceplate rim, m.
@@ -313,6 +314,12 @@ impl PlugLayout {
         let canal = (radial - bound)
             .max(t - self.canal_length_m)
             .max(-(t + self.canal_back_m));
+        // Past the entrance, inside the canal's bound, only the canal part
+        // fills: the concha bowl, tilted against an oblique canal, would
+        // otherwise fill the lumen deeper than the canal length asked for
+        // (to 17 mm past the entrance on one reconstructed simulated ear).
+        let lumen = (radial - self.canal_bound_m).max(-t);
+        let concha = concha.max(-lumen);
         let tab = self
             .tab
             .map_or(f64::INFINITY, |(a, b, r)| capsule(p, &a, &b, r));
@@ -542,11 +549,7 @@ fn build(
     };
     let skin_fit_max_m = fit_errors.iter().fold(0.0f64, |m, e| m.max(e.abs()));
     let (blo, bhi) = mesh.bounds().unwrap_or((Vec3::zeros(), Vec3::zeros()));
-    let canal_length_m = mesh
-        .vertices
-        .iter()
-        .map(|v| (v - anatomy.canal_entrance).dot(&anatomy.canal_axis))
-        .fold(0.0f64, f64::max);
+    let canal_length_m = canal_depth(&mesh, &layout, config.voxel_size_m);
     let min_wall_thickness_m = walls.min_m;
     let faceplate_edge_min_thickness_m = rim.min_m;
     Ok(EarplugResult {
@@ -566,6 +569,21 @@ fn build(
         checks,
         mesh,
     })
+}
+
+/// How deep past the entrance the plug fills the canal: the largest depth
+/// along the axis of the vertices inside the canal's bound (plus a voxel).
+/// Vertices of the concha bowl farther out project deep along an oblique
+/// axis without being in the canal.
+fn canal_depth(mesh: &TriangleMesh, layout: &PlugLayout, voxel_m: f64) -> f64 {
+    mesh.vertices
+        .iter()
+        .filter_map(|v| {
+            let rel = v - layout.entrance;
+            let t = rel.dot(&layout.axis);
+            ((rel - layout.axis * t).norm() <= layout.canal_bound_m + voxel_m).then_some(t)
+        })
+        .fold(0.0f64, f64::max)
 }
 
 /// What is measured on the finished plug (with vertex normals): the skin

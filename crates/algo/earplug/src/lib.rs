@@ -27,6 +27,7 @@
 pub mod anatomy;
 pub mod bvh;
 mod cell_distance;
+pub mod circle_fit;
 pub mod closest_point_triangle;
 mod closest_triangles;
 pub mod earplug;
@@ -42,7 +43,9 @@ pub mod sign_repair;
 mod timing;
 pub mod wall_thickness;
 
-pub use anatomy::{EarAnatomy, EarHint, detect_anatomy};
+pub use anatomy::{
+    CanalCandidate, CanalSearch, EarAnatomy, EarHint, canal_candidates, detect_anatomy,
+};
 pub use bvh::TriangleBvh;
 pub use earplug::{EarplugConfig, EarplugResult, VentBore, build_earplug, plug_surface};
 pub use error::EarplugError;

@@ -157,3 +157,68 @@ fn earplug_on_all_simulated_ears() {
     );
     assert!(contact < CONTACT_TOLERANCE_M && penetration < PENETRATION_TOLERANCE_M);
 }
+
+/// A scan sees the canal from outside, often only one wall of it. On the
+/// part of the true surface a simulated sweep sees, the canal entrance
+/// must still be found on the canal's centreline, not pulled towards the
+/// seen wall (the slabs' centroids were, by 2-3 mm on reconstructed ears),
+/// and the axis along the canal.
+#[test]
+fn anatomy_on_the_surface_a_sweep_saw() {
+    for (subject, side, capture) in [
+        (3, Side::Left, f2e_io::Capture::Hand),
+        (6, Side::Right, f2e_io::Capture::Robot),
+        (10, Side::Left, f2e_io::Capture::Robot),
+    ] {
+        let cfg = f2e_sim::config::SimConfig {
+            subject: format!("S{subject:02}"),
+            side,
+            capture,
+            frames: 20,
+            camera: f2e_sim::config::CameraConfig {
+                width: 320,
+                height: 240,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let (rec, gt) = f2e_sim::simulate::simulate_in_memory(&cfg).unwrap();
+        let ear = sim_ear::sim_ear(subject, side, false);
+        let camera = rec.frames[0].camera;
+        let views: Vec<_> = gt
+            .world_from_camera
+            .iter()
+            .map(|(_, p)| (camera, *p))
+            .collect();
+        let seen =
+            f2e_surface::metrics::visible_triangles(&ear.mesh, &views, None, &Default::default());
+        let mut mesh = ear.mesh.clone();
+        let mut k = 0;
+        mesh.triangles.retain(|_| {
+            k += 1;
+            seen[k - 1]
+        });
+        let lm = ear.scene.landmarks;
+        let a = detect_anatomy(&mesh, None).unwrap();
+        let offset = a.canal_entrance - lm.canal_entrance;
+        let across = (offset - lm.canal_axis * offset.dot(&lm.canal_axis)).norm();
+        let angle = a
+            .canal_axis
+            .dot(&lm.canal_axis)
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees();
+        eprintln!(
+            "{}: entrance off {:.2} mm ({:.2} mm across the canal), axis {:.1} deg, radius {:.2} mm, seen {:.1} mm",
+            ear.label,
+            offset.norm() * 1e3,
+            across * 1e3,
+            angle,
+            a.canal_radius_m * 1e3,
+            a.canal_seen_depth_m * 1e3
+        );
+        // Slab centroids put S03 L 1.24 mm across and 10.9 degrees off here.
+        assert!(across < 0.8e-3 && angle < 10.0, "{}", ear.label);
+        assert!(offset.norm() < 3.5e-3, "{}", ear.label);
+    }
+}

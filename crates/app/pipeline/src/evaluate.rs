@@ -16,11 +16,67 @@ pub struct EvalReport {
     pub trajectory: Option<f2e_eval::TrajectoryMetrics>,
     /// Ear-model surface metrics in the true frame (25 mm around the ear).
     pub surface: Option<f2e_surface::SurfaceMetrics>,
+    /// Where the earplug was placed against the true canal.
+    pub anatomy: Option<AnatomyMetrics>,
     /// Problems that prevented a metric.
     pub notes: Vec<String>,
     /// True camera positions mapped into the estimate's frame (for plots).
     #[serde(skip)]
     pub aligned_truth_positions: Vec<Vec3>,
+}
+
+/// The detected canal against the simulator's landmarks, in the true frame.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct AnatomyMetrics {
+    /// Distance from the detected canal entrance to the true one, m.
+    pub entrance_error_m: f64,
+    /// Part of that distance along the true canal axis (positive: detected
+    /// entrance deeper in the canal), m.
+    pub entrance_depth_error_m: f64,
+    /// Angle between the detected and the true canal axis, degrees.
+    pub axis_error_deg: f64,
+    /// Angle between the detected and the true outward direction, degrees.
+    pub outward_error_deg: f64,
+}
+
+/// Entrance error beyond which the plug is not in the canal: about the canal
+/// radius (adult canals are 5-10 mm across, `domain-facts.md` §5), m.
+pub const ANATOMY_ENTRANCE_TOLERANCE_M: f64 = 3e-3;
+/// Axis error beyond which the plug's canal part leans into the canal wall, degrees.
+pub const ANATOMY_AXIS_TOLERANCE_DEG: f64 = 20.0;
+
+impl AnatomyMetrics {
+    /// Whether the plug sits in the canal (entrance and axis within the tolerances).
+    pub fn found(&self) -> bool {
+        self.entrance_error_m <= ANATOMY_ENTRANCE_TOLERANCE_M
+            && self.axis_error_deg <= ANATOMY_AXIS_TOLERANCE_DEG
+    }
+}
+
+/// Compares `anatomy` (in the estimate's frame) with `truth.json`'s canal
+/// landmarks; `None` when they are missing.
+pub fn anatomy_metrics(
+    truth: &serde_json::Value,
+    gt_from_est: &Se3,
+    anatomy: &f2e_earplug::EarAnatomy,
+) -> Option<AnatomyMetrics> {
+    let entrance = truth.get("canal_entrance_in_world").and_then(vec3_of)?;
+    let axis = truth
+        .get("canal_axis_in_world")
+        .and_then(vec3_of)?
+        .try_normalize(1e-12)?;
+    let outward = truth
+        .get("ear_outward_in_world")
+        .and_then(vec3_of)?
+        .try_normalize(1e-12)?;
+    let angle = |a: &Vec3, b: &Vec3| a.dot(b).clamp(-1.0, 1.0).acos().to_degrees();
+    let offset = gt_from_est.transform_point(&anatomy.canal_entrance) - entrance;
+    Some(AnatomyMetrics {
+        entrance_error_m: offset.norm(),
+        entrance_depth_error_m: offset.dot(&axis),
+        axis_error_deg: angle(&gt_from_est.transform_vector(&anatomy.canal_axis), &axis),
+        outward_error_deg: angle(&gt_from_est.transform_vector(&anatomy.outward), &outward),
+    })
 }
 
 impl EvalReport {
@@ -66,6 +122,21 @@ impl EvalReport {
                 ));
             }
         }
+        if let Some(a) = &self.anatomy {
+            rows.push((
+                "canal entrance error".into(),
+                format!(
+                    "{:.2} mm ({:+.2} mm along the canal){}",
+                    a.entrance_error_m * 1e3,
+                    a.entrance_depth_error_m * 1e3,
+                    if a.found() { "" } else { " NOT IN THE CANAL" }
+                ),
+            ));
+            rows.push((
+                "canal axis error".into(),
+                format!("{:.1} deg", a.axis_error_deg),
+            ));
+        }
         for n in &self.notes {
             rows.push(("note".into(), n.clone()));
         }
@@ -104,8 +175,7 @@ pub fn evaluate_outputs(
     camera: Option<&PinholeCamera>,
     world_from_camera: &[(i64, Se3)],
     ear: &TriangleMesh,
-    _plug: Option<&TriangleMesh>,
-    _earplug: &f2e_earplug::EarplugConfig,
+    anatomy: Option<&f2e_earplug::EarAnatomy>,
 ) -> EvalReport {
     let mut notes = Vec::new();
     let est: Vec<(f64, Se3)> = world_from_camera
@@ -118,7 +188,14 @@ pub fn evaluate_outputs(
     }
     let mut aligned_truth_positions = Vec::new();
     let mut surface = None;
+    let mut anatomy_eval = None;
     if let Some(t) = &trajectory {
+        if let Some(a) = anatomy {
+            anatomy_eval = anatomy_metrics(&gt.truth, &t.gt_from_est, a);
+            if anatomy_eval.is_none() {
+                notes.push("anatomy: truth.json has no canal landmarks".into());
+            }
+        }
         let est_from_gt = t.gt_from_est.inverse();
         aligned_truth_positions = gt
             .world_from_camera
@@ -170,6 +247,7 @@ pub fn evaluate_outputs(
     EvalReport {
         trajectory,
         surface,
+        anatomy: anatomy_eval,
         notes,
         aligned_truth_positions,
     }

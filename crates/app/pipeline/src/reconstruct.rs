@@ -276,8 +276,7 @@ pub fn reconstruct(
                 Some(&rec.frames[0].camera),
                 &traj.world_from_camera,
                 &ear.mesh,
-                plug.as_ref().map(|p| &p.mesh),
-                &config.earplug,
+                plug.as_ref().map(|p| &p.anatomy),
             )
         })
     });
@@ -385,6 +384,7 @@ fn earplug_json(plug: &f2e_earplug::EarplugResult) -> serde_json::Value {
         "min_wall_thickness_mm": plug.min_wall_thickness_m * 1e3,
         "checks": serde_json::to_value(&plug.checks).unwrap_or(serde_json::Value::Null),
         "triangles": plug.mesh.triangles.len(),
+        "anatomy": serde_json::to_value(plug.anatomy).unwrap_or(serde_json::Value::Null),
     })
 }
 

@@ -26,12 +26,6 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         .map(|(t, p)| ((t * 1e9).round() as i64, *p))
         .collect();
     let ear = f2e_io::read_ply_mesh(&args.result.join("ear.ply"))?;
-    let plug_path = args.result.join("earplug.stl");
-    let plug = if plug_path.exists() {
-        Some(f2e_io::read_stl(&plug_path)?)
-    } else {
-        None
-    };
     let config = super::reconstruct::load_config(
         Some(&args.result.join("config.toml"))
             .filter(|p| p.exists())
@@ -41,6 +35,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         load_images: false,
         ..Default::default()
     };
+    let anatomy = plug_anatomy(&args.result, &ear, &config.earplug)?;
     let camera = f2e_io::read_recording(&args.recording, &options)
         .ok()
         .and_then(|r| r.frames.first().map(|f| f.camera));
@@ -49,8 +44,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         camera.as_ref(),
         &stamped,
         &ear,
-        plug.as_ref(),
-        &config.earplug,
+        anatomy.as_ref(),
     );
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -60,4 +54,32 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The anatomy the result's earplug was built on: from `summary.json` when it
+/// records it, else detected again on the ear model as `reconstruct` first
+/// tries it (results written before summaries carried it). `None` when the
+/// result has no earplug.
+fn plug_anatomy(
+    result: &std::path::Path,
+    ear: &f2e_geom::TriangleMesh,
+    config: &f2e_earplug::EarplugConfig,
+) -> anyhow::Result<Option<f2e_earplug::EarAnatomy>> {
+    if !result.join("earplug.stl").exists() {
+        return Ok(None);
+    }
+    let summary_path = result.join("summary.json");
+    if summary_path.exists() {
+        let text = std::fs::read_to_string(&summary_path)
+            .with_context(|| format!("reading {}", summary_path.display()))?;
+        let summary: serde_json::Value = serde_json::from_str(&text)
+            .with_context(|| format!("parsing {}", summary_path.display()))?;
+        if let Some(a) = summary.pointer("/earplug/anatomy").filter(|a| !a.is_null()) {
+            return Ok(Some(serde_json::from_value(a.clone()).with_context(
+                || format!("{}: earplug.anatomy", summary_path.display()),
+            )?));
+        }
+    }
+    let skin = f2e_earplug::plug_surface(ear, config);
+    Ok(f2e_earplug::detect_anatomy(&skin, None).ok())
 }
