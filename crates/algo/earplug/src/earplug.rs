@@ -511,9 +511,13 @@ fn build(
             *v = layout.value(&p, voxel, *v as f64) as f32;
         })
     });
-    let seed = deepest_inside(&grid)
-        .ok_or_else(|| EarplugError::EmptySolid("no sample lies inside the plug".into()))?;
-    let kept = timed("keep component", || grid.keep_component(&seed));
+    // The plug is the largest piece (the skin term can cut off slivers).
+    let kept = timed("keep component", || grid.keep_largest_component());
+    if kept == 0 {
+        return Err(EarplugError::EmptySolid(
+            "no sample lies inside the plug".into(),
+        ));
+    }
     // Sealed pockets (the surface soup can leave single "skin" samples in the
     // air) would be voids in the plug.
     let filled = timed("fill cavities", || grid.fill_cavities());
@@ -714,19 +718,6 @@ fn coarse_side(values: &[f32], i: usize, dims: [usize; 3]) -> Option<f64> {
         }
     }
     side.map(|negative| if negative { -1.0 } else { 1.0 })
-}
-
-fn deepest_inside(grid: &SdfGrid) -> Option<Vec3> {
-    let (i, v) = grid
-        .values
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))?;
-    if *v >= 0.0 {
-        return None;
-    }
-    let [nx, ny, _] = grid.dims;
-    Some(grid.position(i % nx, (i / nx) % ny, i / (nx * ny)))
 }
 
 /// A vertex is skin contact when the skin term is the active one there: its

@@ -74,22 +74,16 @@ fn opened_from_distance(
     band_m: f64,
 ) -> Result<SdfGrid, EarplugError> {
     let mut eroded = distance.map(|_, v| v as f64 + radius_m);
-    let (deepest, value) = eroded
-        .values
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))
-        .map(|(i, v)| (i, *v))
-        .ok_or_else(|| EarplugError::EmptySolid("empty grid".into()))?;
-    if value >= 0.0 {
+    // The main piece is the largest: inside the band the eroded field is
+    // clamped, so its "deepest" sample is the first of many equal ones and
+    // may lie in a thin rim that the erosion cut off from the bowl (a
+    // 1423 mm³ rim kept of a 3240 mm³ plug on one reconstructed ear).
+    if timed("opening: keep", || eroded.keep_largest_component()) == 0 {
         return Err(EarplugError::EmptySolid(format!(
             "the solid is nowhere thicker than {} mm",
             2e3 * radius_m
         )));
     }
-    let [nx, ny, _] = eroded.dims;
-    let seed: Vec3 = eroded.position(deepest % nx, (deepest / nx) % ny, deepest / (nx * ny));
-    timed("opening: keep", || eroded.keep_component(&seed));
     let core = timed("opening: core extract", || eroded.extract())?;
     let opened = timed("opening: core distance", || {
         banded_distance_to_extracted(&eroded, &core, band_m, false)
@@ -166,12 +160,7 @@ mod tests {
         let raw = grid.extract().unwrap();
         let solid = banded_distance_on(&TriangleBvh::new(&raw), &grid, band_m);
         let mut eroded = solid.map(|_, v| v as f64 + radius_m);
-        let deepest = (0..eroded.values.len())
-            .min_by(|&a, &b| eroded.values[a].total_cmp(&eroded.values[b]))
-            .unwrap();
-        let [nx, ny, _] = eroded.dims;
-        let seed = eroded.position(deepest % nx, (deepest / nx) % ny, deepest / (nx * ny));
-        eroded.keep_component(&seed);
+        eroded.keep_largest_component();
         let core = eroded.extract().unwrap();
         banded_distance_on(&TriangleBvh::new(&core), &eroded, band_m)
             .map(|_, v| v as f64 - radius_m)

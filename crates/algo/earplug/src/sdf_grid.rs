@@ -186,53 +186,53 @@ impl SdfGrid {
         self.values.iter().filter(|&&v| v < 0.0).count()
     }
 
-    /// Keeps only the inside samples 6-connected to `seed`; every other
-    /// inside sample becomes a small positive value. Returns how many inside
-    /// samples were kept (0 if `seed` is outside the grid or not inside).
-    pub fn keep_component(&mut self, seed: &Vec3) -> usize {
-        let Some(start) = self.nearest_index(seed) else {
+    /// Keeps only the largest 6-connected set of inside samples (ties: the
+    /// one reached first in sample order); every other inside sample becomes
+    /// a small positive value. Returns how many inside samples were kept.
+    pub fn keep_largest_component(&mut self) -> usize {
+        let [nx, ny, nz] = self.dims;
+        // Component label per sample, u32::MAX for none (outside).
+        let mut label = vec![u32::MAX; self.values.len()];
+        let mut sizes: Vec<usize> = Vec::new();
+        let mut stack = Vec::new();
+        for start in 0..self.values.len() {
+            if self.values[start] >= 0.0 || label[start] != u32::MAX {
+                continue;
+            }
+            let id = sizes.len() as u32;
+            label[start] = id;
+            stack.push(start);
+            let mut size = 0usize;
+            while let Some(i) = stack.pop() {
+                size += 1;
+                let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
+                let neighbours = [
+                    (x > 0).then(|| i - 1),
+                    (x + 1 < nx).then(|| i + 1),
+                    (y > 0).then(|| i - nx),
+                    (y + 1 < ny).then(|| i + nx),
+                    (z > 0).then(|| i - nx * ny),
+                    (z + 1 < nz).then(|| i + nx * ny),
+                ];
+                for j in neighbours.into_iter().flatten() {
+                    if self.values[j] < 0.0 && label[j] == u32::MAX {
+                        label[j] = id;
+                        stack.push(j);
+                    }
+                }
+            }
+            sizes.push(size);
+        }
+        let Some((best, &kept)) = sizes
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))
+        else {
             return 0;
         };
-        let start = self.nearest_inside(start).unwrap_or(start);
-        if self.values[start] >= 0.0 {
-            return 0;
-        }
-        let [nx, ny, nz] = self.dims;
-        let mut reached = vec![false; self.values.len()];
-        let mut stack = vec![start];
-        reached[start] = true;
-        let mut kept = 0;
-        while let Some(i) = stack.pop() {
-            kept += 1;
-            let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
-            let mut visit = |j: usize| {
-                if !reached[j] && self.values[j] < 0.0 {
-                    reached[j] = true;
-                    stack.push(j);
-                }
-            };
-            if x > 0 {
-                visit(i - 1);
-            }
-            if x + 1 < nx {
-                visit(i + 1);
-            }
-            if y > 0 {
-                visit(i - nx);
-            }
-            if y + 1 < ny {
-                visit(i + nx);
-            }
-            if z > 0 {
-                visit(i - nx * ny);
-            }
-            if z + 1 < nz {
-                visit(i + nx * ny);
-            }
-        }
         let tiny = (0.5 * self.voxel_size_m) as f32;
-        for (v, r) in self.values.iter_mut().zip(&reached) {
-            if *v < 0.0 && !r {
+        for (v, l) in self.values.iter_mut().zip(&label) {
+            if *v < 0.0 && *l != best as u32 {
                 *v = tiny;
             }
         }
@@ -276,34 +276,6 @@ impl SdfGrid {
             }
         }
         filled
-    }
-
-    /// The inside sample nearest to `i` within a 5-voxel cube, if any.
-    fn nearest_inside(&self, i: usize) -> Option<usize> {
-        let [nx, ny, nz] = self.dims;
-        let (x, y, z) = (
-            (i % nx) as i64,
-            ((i / nx) % ny) as i64,
-            (i / (nx * ny)) as i64,
-        );
-        let mut best: Option<(i64, usize)> = None;
-        for dz in -5i64..=5 {
-            for dy in -5i64..=5 {
-                for dx in -5i64..=5 {
-                    let (a, b, c) = (x + dx, y + dy, z + dz);
-                    if a < 0 || b < 0 || c < 0 || a >= nx as i64 || b >= ny as i64 || c >= nz as i64
-                    {
-                        continue;
-                    }
-                    let j = a as usize + nx * (b as usize + ny * c as usize);
-                    let d2 = dx * dx + dy * dy + dz * dz;
-                    if self.values[j] < 0.0 && best.is_none_or(|(bd, _)| d2 < bd) {
-                        best = Some((d2, j));
-                    }
-                }
-            }
-        }
-        best.map(|(_, j)| j)
     }
 
     /// Forces the outermost layer of samples positive (closes the surface).
@@ -385,6 +357,34 @@ mod tests {
         assert!(g.values[corner] > 0.0);
         let mesh = g.extract().unwrap();
         assert_eq!(f2e_geom::mesh_checks::check_mesh(&mesh).components, 1);
+    }
+
+    /// Two balls joined by nothing: the larger is kept, whatever the
+    /// sample order; the smaller's samples turn outside.
+    #[test]
+    fn the_largest_component_is_kept() {
+        let big = Vec3::new(2e-3, 0.0, 0.0);
+        let small = Vec3::new(-3.5e-3, 0.0, 0.0);
+        for flip in [1.0, -1.0] {
+            let field = |p: &Vec3| {
+                let p = Vec3::new(p.x * flip, p.y, p.z);
+                ((p - big).norm() - 2.5e-3).min((p - small).norm() - 1e-3)
+            };
+            let (lo, hi) = (Vec3::repeat(-5e-3), Vec3::repeat(5e-3));
+            let mut g = SdfGrid::sample(&lo, &hi, 0.25e-3, 1, field).unwrap();
+            let before = g.inside_count();
+            let kept = g.keep_largest_component();
+            assert_eq!(g.inside_count(), kept);
+            assert!(
+                kept < before && kept > before * 9 / 10,
+                "{kept} of {before}"
+            );
+            let centre = g.nearest_index(&Vec3::new(big.x * flip, 0.0, 0.0)).unwrap();
+            let gone = g
+                .nearest_index(&Vec3::new(small.x * flip, 0.0, 0.0))
+                .unwrap();
+            assert!(g.values[centre] < 0.0 && g.values[gone] > 0.0);
+        }
     }
 
     /// Samples a hair from zero (as CSG of exact distances makes at sharp
