@@ -8,10 +8,12 @@
 //!    and the most canal-like track (a narrow tube running into the head
 //!    whose start lies deepest, near the centre) wins; of the tracks that reach its canal, the one seeded closest to the
 //!    rough outward is measured (oblique slices misplace the entrance);
-//! 3. the canal: 1 mm slices along the axis, outward from the deepest point;
-//!    while a slice is a narrow ring it is canal; its centroids give the axis
-//!    (line fit) and their radii the canal radius; the first slice that widens
-//!    is the entrance (the canal aperture);
+//! 3. the canal: 1 mm slices along the track, outward from the deepest
+//!    point, each re-centred on its centroid; while a slice is a narrow ring
+//!    it is canal; the first slice that widens is the entrance (the canal
+//!    aperture); then circles fitted to slices across the canal give its
+//!    centreline (axis and entrance across it) and radius, as a scan often
+//!    sees only one wall and the centroids lean towards it;
 //! 4. the concha: the rim height in 24 directions around the entrance (the
 //!    highest skin in each sector); a low quantile of those heights is the
 //!    faceplate level, and the skin below it connected to the canal is the

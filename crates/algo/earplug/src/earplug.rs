@@ -205,7 +205,7 @@ pub struct EarplugResult {
     /// The vent bore, if any: its centreline from beyond the tip through the
     /// canal entrance (where it bends) to beyond the faceplate, and radius.
     /// A casting mould forms it with two straight core pins
-    /// ([`crate::mould::MouldCore::for_vent`]).
+    /// ([`crate::mould_core::MouldCore::for_vent`]).
     pub vent: Option<VentBore>,
 }
 

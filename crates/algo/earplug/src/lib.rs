@@ -7,7 +7,8 @@
 //!
 //! | module | what it holds |
 //! | --- | --- |
-//! | [`anatomy`] | [`detect_anatomy`]: canal entrance and axis, concha bowl, faceplate level of an ear model |
+//! | [`anatomy`] | [`detect_anatomy`]: canal entrance and axis, concha bowl, faceplate level of an ear model; [`canal_candidates`]: every track of its canal search |
+//! | [`circle_fit`] | [`circle_fit::fit_circle`]: least-squares circle of a canal cross-section seen on one side |
 //! | [`earplug`] | [`build_earplug`] with [`EarplugConfig`] / [`EarplugResult`]: the plug solid (fit allowance, tapered canal tip, vent, pull tab) |
 //! | [`mould`] | [`build_mould`] with [`MouldConfig`] / [`MouldResult`]: a two-part casting mould with keys, sprue and vents |
 //! | [`mould_core`] | [`MouldCore`]: straight core pins that form the vent bore in the cast |

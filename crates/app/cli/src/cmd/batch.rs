@@ -124,6 +124,7 @@ pub fn run(args: BatchArgs) -> anyhow::Result<()> {
         "earplug_mm3",
         "canal_mm",
         "min_wall_mm",
+        "entrance_err_mm",
     ];
     let mut csv = header.join(",") + "\n";
     let mut md = format!(
@@ -159,6 +160,7 @@ pub fn run(args: BatchArgs) -> anyhow::Result<()> {
             cell(&s, &["earplug", "volume_mm3"], 1.0, 0),
             cell(&s, &["earplug", "canal_length_mm"], 1.0, 1),
             cell(&s, &["earplug", "min_wall_thickness_mm"], 1.0, 2),
+            cell(&s, &["eval", "anatomy", "entrance_error_m"], 1e3, 1),
         ];
         ok += usize::from(r.status.starts_with("ok"));
         csv += &(cells.join(",") + "\n");
