@@ -71,6 +71,13 @@ fn robot_scan_with_card_reconstructs_close_to_the_truth() {
         (1000.0..6000.0).contains(&volume),
         "plug volume {volume} mm³"
     );
+    // The plug sits in the canal: its anatomy against the simulator's landmarks
+    // (measured 0.85 mm and 16.5 degrees on these 40 frames).
+    let anatomy = &eval["anatomy"];
+    eprintln!("anatomy {anatomy}");
+    let entrance = anatomy["entrance_error_m"].as_f64().unwrap();
+    let axis = anatomy["axis_error_deg"].as_f64().unwrap();
+    assert!(entrance < 3e-3 && axis < 20.0, "{anatomy}");
 
     // The surface stage alone, at the true poses: the target
     // (Chamfer at most 0.15 mm, completeness at 0.5 mm at least 0.9 of what
