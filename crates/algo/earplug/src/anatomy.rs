@@ -6,8 +6,9 @@
 //!    when the outward is right; as it is rough, the deepest points under
 //!    the outward tilted by 15 and 30 degrees in 8 azimuths are tried too,
 //!    and the most canal-like track (a narrow tube running into the head
-//!    whose start lies deepest, near the centre) wins; of the tracks that reach its canal, the one seeded closest to the
-//!    rough outward is measured (oblique slices misplace the entrance);
+//!    whose start lies deepest, near the centre) wins; of the tracks that
+//!    reach its canal, the one seeded closest to the rough outward is
+//!    measured (oblique slices misplace the entrance);
 //! 3. the canal: 1 mm slices along the track, outward from the deepest
 //!    point, each re-centred on its centroid; while a slice is a narrow ring
 //!    it is canal; the first slice that widens is the entrance (the canal
@@ -309,9 +310,10 @@ fn seed_directions(outward: &Vec3) -> Vec<Vec3> {
 /// the track starts, plus a credit for the tube seen (capped), less a small
 /// penalty for the entrance's distance from the centre across the outward.
 /// The canal is the deepest cavity of the ear seen from outside. Scoring by
-/// the length of tube seen alone picked the wrong track on 24 of 96
-/// reconstructed simulated ear models; this score on 1 of them, and on 14
-/// of 144 true ear surfaces with hints up to 25 degrees and 8 mm off
+/// the length of tube seen alone (capped at 12 mm) put the plug more than
+/// 6 mm or 30 degrees off the canal on 24 of 96 reconstructed simulated ear
+/// models; this score on 1 of them. On 144 true ear surfaces with hints up
+/// to 25 degrees and 8 mm off, 16 miss 3 mm and 20 degrees (11 before)
 /// (`anatomy_batch` example of `f2e_pipeline`, `anatomy_robustness` here;
 /// the weights were chosen on those same sets).
 fn canal_score(canal: &Canal, tip: &Vec3, center: &Vec3, outward: &Vec3) -> f64 {

@@ -89,7 +89,8 @@ fn main() {
                 concha_radius_m: 0.0,
                 outward,
             };
-            let m = f2e_pipeline::evaluate::anatomy_metrics(&gt.truth, &gt_from_est, &a).unwrap();
+            let m =
+                f2e_pipeline::evaluate::anatomy_metrics(&gt.truth, &gt_from_est, &a, None).unwrap();
             any |= m.found() && t.score.is_finite();
             if k == 0 && m.found() {
                 chosen_ok += 1;

@@ -37,7 +37,15 @@ pub struct AnatomyMetrics {
     pub axis_error_deg: f64,
     /// Angle between the detected and the true outward direction, degrees.
     pub outward_error_deg: f64,
+    /// How deep past the true entrance, along the true axis, the plug fills
+    /// the true canal (its surface within [`TRUE_CANAL_BOUND_M`] of the true
+    /// axis line), m; `None` without the plug's mesh.
+    pub plug_depth_in_true_canal_m: Option<f64>,
 }
+
+/// Radius around the true canal axis inside which plug vertices count as in
+/// the canal (adult canals are 7-9 mm across), m.
+pub const TRUE_CANAL_BOUND_M: f64 = 5e-3;
 
 /// Entrance error beyond which the plug is not in the canal: about the canal
 /// radius (adult canals are 5-10 mm across, `domain-facts.md` §5), m.
@@ -54,11 +62,13 @@ impl AnatomyMetrics {
 }
 
 /// Compares `anatomy` (in the estimate's frame) with `truth.json`'s canal
-/// landmarks; `None` when they are missing.
+/// landmarks, and measures how deep the `plug` (same frame) reaches into
+/// the true canal; `None` when the landmarks are missing.
 pub fn anatomy_metrics(
     truth: &serde_json::Value,
     gt_from_est: &Se3,
     anatomy: &f2e_earplug::EarAnatomy,
+    plug: Option<&TriangleMesh>,
 ) -> Option<AnatomyMetrics> {
     let entrance = truth.get("canal_entrance_in_world").and_then(vec3_of)?;
     let axis = truth
@@ -76,6 +86,16 @@ pub fn anatomy_metrics(
         entrance_depth_error_m: offset.dot(&axis),
         axis_error_deg: angle(&gt_from_est.transform_vector(&anatomy.canal_axis), &axis),
         outward_error_deg: angle(&gt_from_est.transform_vector(&anatomy.outward), &outward),
+        plug_depth_in_true_canal_m: plug.map(|m| {
+            m.vertices
+                .iter()
+                .filter_map(|v| {
+                    let rel = gt_from_est.transform_point(v) - entrance;
+                    let t = rel.dot(&axis);
+                    ((rel - axis * t).norm() <= TRUE_CANAL_BOUND_M).then_some(t)
+                })
+                .fold(0.0f64, f64::max)
+        }),
     })
 }
 
@@ -136,6 +156,12 @@ impl EvalReport {
                 "canal axis error".into(),
                 format!("{:.1} deg", a.axis_error_deg),
             ));
+            if let Some(d) = a.plug_depth_in_true_canal_m {
+                rows.push((
+                    "plug depth in the true canal".into(),
+                    format!("{:.2} mm", d * 1e3),
+                ));
+            }
         }
         for n in &self.notes {
             rows.push(("note".into(), n.clone()));
@@ -175,7 +201,7 @@ pub fn evaluate_outputs(
     camera: Option<&PinholeCamera>,
     world_from_camera: &[(i64, Se3)],
     ear: &TriangleMesh,
-    anatomy: Option<&f2e_earplug::EarAnatomy>,
+    plug: Option<(&f2e_earplug::EarAnatomy, &TriangleMesh)>,
 ) -> EvalReport {
     let mut notes = Vec::new();
     let est: Vec<(f64, Se3)> = world_from_camera
@@ -190,8 +216,8 @@ pub fn evaluate_outputs(
     let mut surface = None;
     let mut anatomy_eval = None;
     if let Some(t) = &trajectory {
-        if let Some(a) = anatomy {
-            anatomy_eval = anatomy_metrics(&gt.truth, &t.gt_from_est, a);
+        if let Some((a, mesh)) = plug {
+            anatomy_eval = anatomy_metrics(&gt.truth, &t.gt_from_est, a, Some(mesh));
             if anatomy_eval.is_none() {
                 notes.push("anatomy: truth.json has no canal landmarks".into());
             }

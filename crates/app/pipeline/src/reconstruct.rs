@@ -276,7 +276,7 @@ pub fn reconstruct(
                 Some(&rec.frames[0].camera),
                 &traj.world_from_camera,
                 &ear.mesh,
-                plug.as_ref().map(|p| &p.anatomy),
+                plug.as_ref().map(|p| (&p.anatomy, &p.mesh)),
             )
         })
     });

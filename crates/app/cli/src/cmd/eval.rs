@@ -36,6 +36,10 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         ..Default::default()
     };
     let anatomy = plug_anatomy(&args.result, &ear, &config.earplug)?;
+    let plug = match &anatomy {
+        Some(_) => Some(f2e_io::read_stl(&args.result.join("earplug.stl"))?),
+        None => None,
+    };
     let camera = f2e_io::read_recording(&args.recording, &options)
         .ok()
         .and_then(|r| r.frames.first().map(|f| f.camera));
@@ -44,7 +48,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         camera.as_ref(),
         &stamped,
         &ear,
-        anatomy.as_ref(),
+        anatomy.as_ref().zip(plug.as_ref()),
     );
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
