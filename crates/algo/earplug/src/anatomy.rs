@@ -505,11 +505,9 @@ fn fit_canal(points: &[Vec3], tip: &Vec3, outward: &Vec3) -> Result<Canal, Earpl
         .unwrap_or(-outward);
     radii.sort_by(f64::total_cmp);
     coverages.sort_by(f64::total_cmp);
-    let (entrance, axis, radius_m) = refine_canal(points, &entrance, &axis, seen).unwrap_or((
-        entrance,
-        axis,
-        radii[radii.len() / 2],
-    ));
+    let slab_radius = radii[radii.len() / 2];
+    let (entrance, axis, radius_m) =
+        refine_canal(points, &entrance, &axis, seen).unwrap_or((entrance, axis, slab_radius));
     Ok(Canal {
         entrance,
         axis,
