@@ -205,16 +205,7 @@ impl SdfGrid {
             let mut size = 0usize;
             while let Some(i) = stack.pop() {
                 size += 1;
-                let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
-                let neighbours = [
-                    (x > 0).then(|| i - 1),
-                    (x + 1 < nx).then(|| i + 1),
-                    (y > 0).then(|| i - nx),
-                    (y + 1 < ny).then(|| i + nx),
-                    (z > 0).then(|| i - nx * ny),
-                    (z + 1 < nz).then(|| i + nx * ny),
-                ];
-                for j in neighbours.into_iter().flatten() {
+                for j in face_neighbours(i, nx, ny, nz).into_iter().flatten() {
                     if self.values[j] < 0.0 && label[j] == u32::MAX {
                         label[j] = id;
                         stack.push(j);
