@@ -132,6 +132,13 @@ fn anatomy_survives_a_tilted_offset_hint() {
     }
 }
 
+/// Known failure since the tenth session: S08 L. Its raw simulated surface
+/// (a soup of trimmed pieces, not filtered by `plug_surface` here) puts a
+/// wrongly signed seam beside the canal; with the circle-fitted canal axis
+/// the plug's canal part joins the concha only through it, the opening cuts
+/// it off and the plug keeps 1.2 mm of canal (contact fit p99 0.08 mm).
+/// Through `fit2ear earplug` (main pieces only) the same surface gives a
+/// 2322 mm³ plug with its 8 mm canal part.
 #[test]
 #[ignore = "all 24 ears: about 2 minutes in release on 2 cores; run with --ignored"]
 fn earplug_on_all_simulated_ears() {
