@@ -133,10 +133,12 @@ fn anatomy_survives_a_tilted_offset_hint() {
 }
 
 /// Known failure since the tenth session: S08 L. Its raw simulated surface
-/// (a soup of trimmed pieces, not filtered by `plug_surface` here) puts a
-/// wrongly signed seam beside the canal; with the circle-fitted canal axis
-/// the plug's canal part joins the concha only through it, the opening cuts
-/// it off and the plug keeps 1.2 mm of canal (contact fit p99 0.08 mm).
+/// (a soup of trimmed pieces, not filtered by `plug_surface` here) gives a
+/// wrongly signed region beside the canal (kept, the plug reaches 1.29 mm
+/// into the true tissue; the seams are the likely cause); with the
+/// circle-fitted canal axis the plug's canal part joins the concha only
+/// through a thin neck, the opening cuts it off with that region, and the
+/// plug keeps 1.2 mm of canal (contact fit p99 0.08 mm).
 /// Through `fit2ear earplug` (main pieces only) the same surface gives a
 /// 2322 mm³ plug with its 8 mm canal part.
 #[test]
