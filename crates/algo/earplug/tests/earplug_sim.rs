@@ -153,9 +153,9 @@ fn earplug_on_all_simulated_ears() {
             penetration = penetration.max(r.1);
             // Anatomy is printed, not asserted here: the detector's entrance
             // (where the canal widens) and axis (a straight fit of the bent
-            // canal) differ from the simulator's landmarks by up to 1.8 mm
-            // and 16 degrees with this rough hint (3.4 mm and 28 degrees on
-            // S09 L without a hint;
+            // canal) differ from the simulator's landmarks by up to 1.1 mm
+            // and 6.4 degrees with this rough hint (1.8 mm and 16 degrees
+            // before the tenth session's circle-fitted centreline;
             // `--example anatomy_robustness` prints them all).
         }
     }
