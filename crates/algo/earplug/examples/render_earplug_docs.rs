@@ -86,8 +86,12 @@ fn main() {
         }
         None => truth.mesh.clone(),
     };
-    let anatomy = detect_anatomy(&ear, Some(&truth.hint)).unwrap();
-    let plug = build_earplug(&ear, &anatomy, &EarplugConfig::default()).unwrap();
+    // As the pipeline builds it: the ear's main pieces, the anatomy from
+    // their own shape.
+    let config = EarplugConfig::default();
+    let skin = f2e_earplug::plug_surface(&ear, &config);
+    let anatomy = detect_anatomy(&skin, None).unwrap();
+    let plug = build_earplug(&skin, &anatomy, &config).unwrap();
     let n = anatomy.outward;
     let up = truth.scene.landmarks.ear_up;
     let fwd = n.cross(&up);
