@@ -74,6 +74,13 @@ const AXIS_DEPTH_M: f64 = 8e-3;
 const RIM_QUANTILE: f64 = 0.35;
 /// Lowest faceplate level above the entrance, m.
 const MIN_CONCHA_DEPTH_M: f64 = 2.5e-3;
+/// Highest faceplate level above the entrance: a concha is 10-15 mm deep
+/// (the simulator's range), and the detected entrance sits about 2 mm deep
+/// in the canal. A canal track that stops past a bend, deep in the canal,
+/// puts the faceplate higher (17.4 and 21.8 mm on the two such of 112
+/// reconstructed simulated ears, at most 14.3 mm on the others); the next
+/// track is preferred, m.
+const MAX_CONCHA_DEPTH_M: f64 = 16e-3;
 /// Largest accepted concha radius, m.
 const MAX_CONCHA_RADIUS_M: f64 = 14e-3;
 /// Tilts of the multi-start outward candidates from the rough outward, degrees.
@@ -264,25 +271,39 @@ pub fn detect_anatomy(
         outward,
         ..
     } = canal_candidates(ear, hint)?;
+    // The best track whose concha is no deeper than a concha can be; failing
+    // that, the best whose concha fits at all.
     let mut concha_error = None;
+    let mut too_deep = None;
     for canal in candidates.iter().filter(|t| t.score.is_finite()) {
         tracing::debug!(?canal, "canal track");
         match fit_concha(ear, canal, &outward, canal.deepest_vertex) {
-            Ok(concha) => {
-                return Ok(EarAnatomy {
+            Ok((center, radius, face_h)) => {
+                let anatomy = EarAnatomy {
                     canal_entrance: canal.entrance,
                     canal_axis: canal.axis,
                     canal_radius_m: canal.radius_m,
                     canal_seen_depth_m: canal.seen_depth_m,
-                    concha_center: concha.0,
-                    concha_radius_m: concha.1,
+                    concha_center: center,
+                    concha_radius_m: radius,
                     outward,
-                });
+                };
+                if face_h <= MAX_CONCHA_DEPTH_M {
+                    return Ok(anatomy);
+                }
+                too_deep.get_or_insert((anatomy, face_h));
             }
             Err(e) => {
                 concha_error.get_or_insert(e);
             }
         }
+    }
+    if let Some((anatomy, face_h)) = too_deep {
+        tracing::warn!(
+            face_mm = face_h * 1e3,
+            "every canal track puts the concha rim deeper than a concha is: the canal entrance may lie deep in the canal"
+        );
+        return Ok(anatomy);
     }
     Err(concha_error.unwrap_or_else(|| {
         EarplugError::AnatomyNotFound("no canal-like track near the ear centre".into())
@@ -312,8 +333,10 @@ fn seed_directions(outward: &Vec3) -> Vec<Vec3> {
 /// The canal is the deepest cavity of the ear seen from outside. Scoring by
 /// the length of tube seen alone (capped at 12 mm) put the plug more than
 /// 6 mm or 30 degrees off the canal on 24 of 96 reconstructed simulated ear
-/// models; this score on 1 of them. On 144 true ear surfaces with hints up
-/// to 25 degrees and 8 mm off, 16 miss 3 mm and 20 degrees (11 before)
+/// models; this score on 1 of them (on none with the concha-depth
+/// preference of [`detect_anatomy`], [`MAX_CONCHA_DEPTH_M`]). On 144 true
+/// ear surfaces with hints up to 25 degrees and 8 mm off, 13 miss 3 mm and
+/// 20 degrees (11 before)
 /// (`anatomy_batch` example of `f2e_pipeline`, `anatomy_robustness` here;
 /// the weights were chosen on those same sets).
 fn canal_score(canal: &Canal, tip: &Vec3, center: &Vec3, outward: &Vec3) -> f64 {
@@ -623,13 +646,14 @@ fn refine_canal(
         .then_some((entrance_r, axis_r, radius))
 }
 
-/// The concha centre (on the faceplate plane) and radius.
+/// The concha centre (on the faceplate plane), its radius, and the
+/// faceplate's height above the canal entrance.
 fn fit_concha(
     ear: &TriangleMesh,
     canal: &CanalCandidate,
     outward: &Vec3,
     deepest: usize,
-) -> Result<(Vec3, f64), EarplugError> {
+) -> Result<(Vec3, f64, f64), EarplugError> {
     let origin = canal.entrance;
     let height = |p: &Vec3| (p - origin).dot(outward);
     let (e1, e2) = orthonormal_pair(outward);
@@ -702,7 +726,7 @@ fn fit_concha(
         .collect();
     radii.sort_by(f64::total_cmp);
     let radius = radii[(radii.len() - 1) * 9 / 10].min(MAX_CONCHA_RADIUS_M);
-    Ok((center, radius))
+    Ok((center, radius, face_h))
 }
 
 /// Two unit vectors completing `n` to a right-handed orthonormal frame.

@@ -4,7 +4,7 @@
 //! tuning the detector on reconstructed (not true) ear models.
 //!
 //! ```sh
-//! cargo run --release -p f2e_pipeline --example anatomy_batch -- BATCH_OUT DATASET [--all]
+//! cargo run --release -p f2e_pipeline --example anatomy_batch -- BATCH_OUT DATASET [--all|--csv|--detect] [--hint]
 //! ```
 #![allow(clippy::unwrap_used)]
 
@@ -19,6 +19,7 @@ fn main() {
     let all = args.iter().any(|a| a == "--all");
     let use_hint = args.iter().any(|a| a == "--hint");
     let csv = args.iter().any(|a| a == "--csv");
+    let detect = args.iter().any(|a| a == "--detect");
     let config = f2e_earplug::EarplugConfig::default();
     let mut names: Vec<String> = std::fs::read_dir(&out)
         .unwrap()
@@ -68,6 +69,28 @@ fn main() {
                 "hint {name} --hint-center {},{},{} --hint-outward {},{},{}",
                 c.x, c.y, c.z, o.x, o.y, o.z
             );
+            continue;
+        }
+        if detect {
+            // What the pipeline's first attempt builds on: detect_anatomy.
+            total += 1;
+            match f2e_earplug::detect_anatomy(&skin, hint.as_ref()) {
+                Ok(a) => {
+                    let m =
+                        f2e_pipeline::evaluate::anatomy_metrics(&gt.truth, &gt_from_est, &a, None)
+                            .unwrap();
+                    chosen_ok += m.found() as usize;
+                    present += (m.entrance_error_m > 6e-3 || m.axis_error_deg > 30.0) as usize;
+                    println!(
+                        "{name:11} entrance {:6.2} mm ({:+6.2} along) axis {:5.1} deg{}",
+                        m.entrance_error_m * 1e3,
+                        m.entrance_depth_error_m * 1e3,
+                        m.axis_error_deg,
+                        if m.found() { "  ok" } else { "" }
+                    );
+                }
+                Err(e) => println!("{name:11} error {e}"),
+            }
             continue;
         }
         let (tracks, outward, center) = match f2e_earplug::canal_candidates(&skin, hint.as_ref()) {
@@ -133,7 +156,13 @@ fn main() {
         }
         present += any as usize;
     }
-    println!(
-        "chosen track in the canal: {chosen_ok}/{total}; a candidate in the canal: {present}/{total}"
-    );
+    if detect {
+        println!(
+            "detected anatomy in the canal: {chosen_ok}/{total}; far off (> 6 mm or > 30 deg): {present}/{total}"
+        );
+    } else {
+        println!(
+            "chosen track in the canal: {chosen_ok}/{total}; a candidate in the canal: {present}/{total}"
+        );
+    }
 }
