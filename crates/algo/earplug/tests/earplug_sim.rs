@@ -132,15 +132,19 @@ fn anatomy_survives_a_tilted_offset_hint() {
     }
 }
 
-/// Known failure since the tenth session: S08 L. Its raw simulated surface
-/// (a soup of trimmed pieces, not filtered by `plug_surface` here) gives a
-/// wrongly signed region beside the canal (kept, the plug reaches 1.29 mm
-/// into the true tissue; the seams are the likely cause); with the
-/// circle-fitted canal axis the plug's canal part joins the concha only
-/// through a thin neck, the opening cuts it off with that region, and the
-/// plug keeps 1.2 mm of canal (contact fit p99 0.08 mm).
-/// Through `fit2ear earplug` (main pieces only) the same surface gives a
-/// 2322 mm³ plug with its 8 mm canal part.
+/// Known failures since the tenth session: S08 L, S08 R, S09 L, S09 R (the
+/// test stops at the first). On their raw simulated surfaces (a soup of
+/// trimmed pieces, not filtered by `plug_surface` here) the plug's canal
+/// part, on the circle-fitted axis, reaches a wrongly signed region at the
+/// canal wall 1.3-1.9 mm past the entrance, where the canal tube meets the
+/// head skin: the plug passes 1.2-1.4 mm through the true skin there (S08 R,
+/// S09 R), or the opening cuts the canal part off with that region (S08 L,
+/// S09 L: 1.2 and 0.5 mm of canal left). A 1 mm canal margin (2 mm is the
+/// default) does not change it. Through `fit2ear earplug` (main pieces only)
+/// S08 L's surface gives a 2322 mm³ plug with its 8 mm canal part; the
+/// other 20 ears pass (contact fit p99 at most 0.014 mm, penetration at
+/// most 0.041 mm; `cargo run --release -p f2e_earplug --example
+/// earplug_dataset` prints all 24).
 #[test]
 #[ignore = "all 24 ears: about 2 minutes in release on 2 cores; run with --ignored"]
 fn earplug_on_all_simulated_ears() {
