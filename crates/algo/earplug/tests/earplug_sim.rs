@@ -136,8 +136,8 @@ fn anatomy_survives_a_tilted_offset_hint() {
 /// test stops at the first). On their raw simulated surfaces (a soup of
 /// trimmed pieces, not filtered by `plug_surface` here) the plug's canal
 /// part, on the circle-fitted axis, reaches a wrongly signed region at the
-/// canal wall 1.3-1.9 mm past the entrance, where the canal tube meets the
-/// head skin: the plug passes 1.2-1.4 mm through the true skin there (S08 R,
+/// canal wall 1.3-1.9 mm past the entrance (probably the seam where the
+/// canal tube meets the head skin): the plug passes 1.2-1.4 mm through the true skin there (S08 R,
 /// S09 R), or the opening cuts the canal part off with that region (S08 L,
 /// S09 L: 1.2 and 0.5 mm of canal left). A 1 mm canal margin (2 mm is the
 /// default) does not change it. Through `fit2ear earplug` (main pieces only)
