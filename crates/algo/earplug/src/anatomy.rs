@@ -410,6 +410,12 @@ struct Slab {
 /// Azimuth sectors of the ring-coverage test of a canal slab.
 const RING_SECTORS: usize = 8;
 
+/// Which of the [`RING_SECTORS`] azimuth sectors the in-plane offset `(x, y)` lies in.
+fn ring_sector(x: f64, y: f64) -> usize {
+    let azimuth = y.atan2(x) + std::f64::consts::PI;
+    ((azimuth / std::f64::consts::TAU * RING_SECTORS as f64) as usize).min(RING_SECTORS - 1)
+}
+
 /// The slab of `points` of thickness [`SLICE_M`] centred at `center` across `dir`.
 fn slab(points: &[Vec3], center: &Vec3, dir: &Vec3) -> Option<Slab> {
     let (mut sum, mut radii) = (Vec3::zeros(), Vec::new());
@@ -425,9 +431,7 @@ fn slab(points: &[Vec3], center: &Vec3, dir: &Vec3) -> Option<Slab> {
         if r < CANAL_MAX_RADIUS_M {
             sum += p;
             radii.push(r);
-            let azimuth = rel.dot(&e2).atan2(rel.dot(&e1)) + std::f64::consts::PI;
-            let k = (azimuth / std::f64::consts::TAU * RING_SECTORS as f64) as usize;
-            sectors[k.min(RING_SECTORS - 1)] += 1;
+            sectors[ring_sector(rel.dot(&e1), rel.dot(&e2))] += 1;
         }
     }
     if radii.len() < 6 {
@@ -603,9 +607,7 @@ fn refine_canal(
             for p in &pts {
                 let (x, y) = (p[0] - c.center[0], p[1] - c.center[1]);
                 if (x.hypot(y) - c.radius).abs() <= CIRCLE_INLIER_BAND_M {
-                    let a = y.atan2(x) + std::f64::consts::PI;
-                    let k = (a / std::f64::consts::TAU * RING_SECTORS as f64) as usize;
-                    sectors[k.min(RING_SECTORS - 1)] = true;
+                    sectors[ring_sector(x, y)] = true;
                 }
             }
             if sectors.iter().filter(|&&s| s).count() >= CIRCLE_MIN_SECTORS {
