@@ -1,6 +1,7 @@
 """Aggregates a `fit2ear batch` output folder: every result's summary.json
 (ATE, Chamfer, completeness, plug checks, volume, canal, wall, the plug's
-canal entrance and axis against the true canal, mould undercut and cavity error). Usage: python3 bench/batch_stats.py OUT_DIR [-v]"""
+canal entrance and axis against the true canal, mould undercut, cavity error and
+halves in more than one piece). Usage: python3 bench/batch_stats.py OUT_DIR [-v]"""
 import json, os, sys, statistics as st
 root = sys.argv[1]
 rows = []
@@ -20,7 +21,8 @@ for r in sorted(os.listdir(root)):
     rows.append(dict(entr=an.get("entrance_error_m"), entr_depth=an.get("entrance_depth_error_m"), axis=an.get("axis_error_deg"),
                      in_canal=(an.get("entrance_error_m", 1.0) <= 3e-3 and an.get("axis_error_deg", 90.0) <= 20.0) if an else None,
                      gross=(an.get("entrance_error_m", 0.0) > 6e-3 or an.get("axis_error_deg", 0.0) > 30.0) if an else None,rec=r, ate=t, chamfer=s.get("chamfer_m"), c05=c05, plug_ok=ok, vol=ep.get("volume_mm3"), canal=ep.get("canal_length_mm"),
-                     wall=ep.get("min_wall_thickness_mm"), undercut=m.get("max_undercut_depth_mm"), cav=m.get("cavity_volume_error"), total=d.get("total_seconds"), warn=len(d.get("warnings", []))))
+                     wall=ep.get("min_wall_thickness_mm"), undercut=m.get("max_undercut_depth_mm"),
+                     mould_pieces=((m.get("checks_a") or {}).get("components"), (m.get("checks_b") or {}).get("components")) if m else None, cav=m.get("cavity_volume_error"), total=d.get("total_seconds"), warn=len(d.get("warnings", []))))
 def q(key, f=1.0):
     v = [r[key]*f for r in rows if r[key] is not None]
     if not v: return "-"
@@ -30,6 +32,9 @@ print(len(rows), "results;", sum(1 for r in rows if r["plug_ok"]), "plugs pass e
       sum(1 for r in rows if r["in_canal"]), "in the canal (entrance <= 3 mm, axis <= 20 deg),",
       sum(1 for r in rows if r["gross"]), "far off (> 6 mm or > 30 deg),",
       sum(1 for r in rows if r["in_canal"] is None), "without an anatomy check")
+moulds = [r for r in rows if r["mould_pieces"]]
+if moulds:
+    print(len(moulds), "moulds;", sum(1 for r in moulds if r["mould_pieces"] != (1, 1)), "with a half in more than one piece")
 for k, f in [("ate", 1e3), ("chamfer", 1e3), ("c05", 100), ("vol", 1), ("canal", 1), ("wall", 1), ("entr", 1e3), ("entr_depth", 1e3), ("axis", 1), ("undercut", 1), ("cav", 100), ("total", 1)]:
     print(f"{k:9s}", q(k, f))
 for kind in ["_R", "_R_F", "_H", "_H_F"]:

@@ -11,7 +11,9 @@
 //!    z): `A = block ∩ below ∖ plug ∪ pins`, `B = block ∩ above ∖ plug ∖
 //!    sockets`, both minus the sprue (from the plug's faceplate, the largest
 //!    flat face) and the air vents (from the highest points of the cavity in
-//!    the pouring orientation, faceplate up).
+//!    the pouring orientation, faceplate up). A piece of one half cut off
+//!    from its main body (mould material in a pocket of the plug, closed by
+//!    the parting surface) goes to the other half, so each is one piece.
 //! 4. **Checks**: each half passes the mesh checks; the block minus the two
 //!    bare halves (no keys, sprue, vents; the block extracted on the same
 //!    grid) equals the plug volume; the pin-to-socket gap is measured on the
@@ -281,26 +283,25 @@ pub fn build_mould_with_cores(
     })?;
     let sample =
         |half: Half, bare: bool| plug_sd.map(|p, plug| fields.value(p, half, bare, plug as f64));
-    // The four fields are independent: sampled and extracted side by side.
-    // The cavity is measured on the bare halves (the sprue and vents open it).
-    let ((half_a_local, half_b_local), (bare_a, bare_b)) = timed("mould: halves", || {
-        rayon::join(
-            || {
-                rayon::join(
-                    || sample(Half::A, false).extract(),
-                    || sample(Half::B, false).extract(),
-                )
-            },
-            || {
-                rayon::join(
-                    || sample(Half::A, true).extract(),
-                    || sample(Half::B, true).extract(),
-                )
-            },
-        )
+    // The two halves of a pair are sampled side by side, their loose pieces
+    // handed over, then extracted; the pairs (with keys, sprue and vents,
+    // and bare, for the cavity) are independent.
+    let pair = |bare: bool| -> Result<(TriangleMesh, TriangleMesh, usize), EarplugError> {
+        let (mut a, mut b) = rayon::join(|| sample(Half::A, bare), || sample(Half::B, bare));
+        let moved = hand_over_islands(&mut a, &mut b);
+        let (a, b) = rayon::join(|| a.extract(), || b.extract());
+        Ok((a?, b?, moved))
+    };
+    let (halves, bare) = timed("mould: halves", || {
+        rayon::join(|| pair(false), || pair(true))
     });
-    let (half_a_local, half_b_local, bare_a, bare_b) =
-        (half_a_local?, half_b_local?, bare_a?, bare_b?);
+    let ((half_a_local, half_b_local, islands_moved), (bare_a, bare_b, _)) = (halves?, bare?);
+    if islands_moved > 0 {
+        tracing::debug!(
+            samples = islands_moved,
+            "mould: pieces cut off from one half given to the other"
+        );
+    }
     // The block extracted on the same grid has the same chamfered block edges.
     let block_mc = timed("mould: block", || {
         SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| aabb(p, &lo, &hi))?.extract()
@@ -350,6 +351,28 @@ pub fn build_mould_with_cores(
         vent_positions: vents_in_plug,
         cores: cores.to_vec(),
     })
+}
+
+/// Gives every piece of one half that is cut off from its main body to the
+/// other half, then drops whatever is still loose. Such a piece is mould
+/// material in a pocket of the plug closed by the parting surface (it
+/// touches the other half across it): printed with its half it would be a
+/// loose crumb, and the cast would grow a bump where it fell out. Returns
+/// the samples handed over.
+fn hand_over_islands(a: &mut SdfGrid, b: &mut SdfGrid) -> usize {
+    let (from_a, from_b) = (a.minor_components(), b.minor_components());
+    let outside = (0.5 * a.voxel_size_m) as f32;
+    let give = |from: &mut SdfGrid, to: &mut SdfGrid, moved: &[usize]| {
+        for &i in moved {
+            to.values[i] = to.values[i].min(from.values[i]);
+            from.values[i] = outside;
+        }
+    };
+    give(a, b, &from_a);
+    give(b, a, &from_b);
+    a.keep_largest_component();
+    b.keep_largest_component();
+    from_a.len() + from_b.len()
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -824,3 +847,75 @@ fn principal_axes(points: &[Vec3]) -> Vec<Vec3> {
 
 /// Coarse-ranked draw directions re-ranked on the final columns.
 const FINE_CANDIDATES: usize = 4;
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use f2e_geom::mesh_checks::check_mesh;
+
+    /// Half A: a ball, and a box cut off from it that touches half B (the
+    /// slab above z = 1.1 mm) across the parting plane (off the samples). The box goes to B:
+    /// each half is one piece, and no material is lost.
+    #[test]
+    fn a_piece_cut_off_from_one_half_goes_to_the_other() {
+        let (lo, hi) = (Vec3::repeat(-5e-3), Vec3::repeat(5e-3));
+        let ball = |p: &Vec3| (p - Vec3::new(-2e-3, 0.0, -2e-3)).norm() - 2.5e-3;
+        let piece = |p: &Vec3| {
+            aabb(
+                p,
+                &Vec3::new(2e-3, -1e-3, 0.1e-3),
+                &Vec3::new(4e-3, 1e-3, 1.1e-3),
+            )
+        };
+        let slab = |p: &Vec3| {
+            aabb(
+                p,
+                &Vec3::new(-4e-3, -4e-3, 1.1e-3),
+                &Vec3::new(4e-3, 4e-3, 4.1e-3),
+            )
+        };
+        let voxel = 0.25e-3;
+        let mut a = SdfGrid::sample(&lo, &hi, voxel, 2, |p| ball(p).min(piece(p))).unwrap();
+        let mut b = SdfGrid::sample(&lo, &hi, voxel, 2, slab).unwrap();
+        let before = a.inside_count() + b.inside_count();
+        let moved = hand_over_islands(&mut a, &mut b);
+        // The box holds (2 mm x 2 mm x 1 mm) / voxel³ = 256 samples, give or take its faces.
+        assert!((150..500).contains(&moved), "moved {moved}");
+        assert_eq!(a.inside_count() + b.inside_count(), before);
+        let (ma, mb) = (a.extract().unwrap(), b.extract().unwrap());
+        let (ca, cb) = (check_mesh(&ma), check_mesh(&mb));
+        assert!(ca.is_solid() && cb.is_solid());
+        assert_eq!((ca.components, cb.components), (1, 1));
+        let ball_m3 = 4.0 / 3.0 * std::f64::consts::PI * 2.5e-3f64.powi(3);
+        assert!(
+            (ca.volume_m3 - ball_m3).abs() < 0.03 * ball_m3,
+            "A {}",
+            ca.volume_m3
+        );
+        let slab_and_box = 8e-3 * 8e-3 * 3e-3 + 2e-3 * 2e-3 * 1e-3;
+        assert!(
+            (cb.volume_m3 - slab_and_box).abs() < 0.02 * slab_and_box,
+            "B {}",
+            cb.volume_m3
+        );
+    }
+
+    /// A crumb of one sample in a half, touching nothing, is dropped.
+    #[test]
+    fn a_loose_crumb_is_dropped() {
+        let (lo, hi) = (Vec3::repeat(-3e-3), Vec3::repeat(3e-3));
+        let voxel = 0.25e-3;
+        let mut a = SdfGrid::sample(&lo, &hi, voxel, 2, |p| p.norm() - 1.5e-3).unwrap();
+        let mut b = SdfGrid::sample(&lo, &hi, voxel, 2, |p| 2.5e-3 - p.z).unwrap();
+        let crumb = a
+            .nearest_index(&Vec3::new(2.5e-3, 2.5e-3, -2.5e-3))
+            .unwrap();
+        a.values[crumb] = -1e-5;
+        let before = a.inside_count();
+        hand_over_islands(&mut a, &mut b);
+        assert_eq!(a.inside_count(), before - 1);
+        assert!(a.values[crumb] > 0.0 && b.values[crumb] > 0.0);
+        assert_eq!(check_mesh(&a.extract().unwrap()).components, 1);
+    }
+}

@@ -186,12 +186,11 @@ impl SdfGrid {
         self.values.iter().filter(|&&v| v < 0.0).count()
     }
 
-    /// Keeps only the largest 6-connected set of inside samples (ties: the
-    /// one reached first in sample order); every other inside sample becomes
-    /// a small positive value. Returns how many inside samples were kept.
-    pub fn keep_largest_component(&mut self) -> usize {
+    /// The 6-connected sets of inside samples: a label per sample
+    /// (`u32::MAX` outside) and each set's sample count, labelled in order
+    /// of their first sample.
+    pub fn inside_components(&self) -> (Vec<u32>, Vec<usize>) {
         let [nx, ny, nz] = self.dims;
-        // Component label per sample, u32::MAX for none (outside).
         let mut label = vec![u32::MAX; self.values.len()];
         let mut sizes: Vec<usize> = Vec::new();
         let mut stack = Vec::new();
@@ -214,20 +213,35 @@ impl SdfGrid {
             }
             sizes.push(size);
         }
-        let Some((best, &kept)) = sizes
+        (label, sizes)
+    }
+
+    /// The indices of the inside samples outside the largest 6-connected set
+    /// (ties: the set reached first in sample order).
+    pub fn minor_components(&self) -> Vec<usize> {
+        let (label, sizes) = self.inside_components();
+        let Some((best, _)) = sizes
             .iter()
             .enumerate()
             .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))
         else {
-            return 0;
+            return Vec::new();
         };
+        (0..label.len())
+            .filter(|&i| label[i] != u32::MAX && label[i] != best as u32)
+            .collect()
+    }
+
+    /// Keeps only the largest 6-connected set of inside samples (ties: the
+    /// one reached first in sample order); every other inside sample becomes
+    /// a small positive value. Returns how many inside samples were kept.
+    pub fn keep_largest_component(&mut self) -> usize {
+        let minor = self.minor_components();
         let tiny = (0.5 * self.voxel_size_m) as f32;
-        for (v, l) in self.values.iter_mut().zip(&label) {
-            if *v < 0.0 && *l != best as u32 {
-                *v = tiny;
-            }
+        for &i in &minor {
+            self.values[i] = tiny;
         }
-        kept
+        self.inside_count()
     }
 
     /// Fills enclosed cavities: outside (non-negative) samples not

@@ -45,6 +45,7 @@ fn spool_mould_releases_across_its_axis() {
         m.vent_positions.len()
     );
     assert!(m.checks_a.is_solid() && m.checks_b.is_solid());
+    assert_eq!((m.checks_a.components, m.checks_b.components), (1, 1));
     assert!(
         m.draw_direction.x.abs() < 0.3,
         "draw {:?} should be across the spool axis",
@@ -121,6 +122,10 @@ fn core_pins_remove_the_undercut_of_a_bent_bore() {
     );
     assert!(cored.max_undercut_depth_m < 0.2e-3);
     assert!(cored.checks_a.is_solid() && cored.checks_b.is_solid());
+    assert_eq!(
+        (cored.checks_a.components, cored.checks_b.components),
+        (1, 1)
+    );
     // What is cast (cavity minus pins) is the bored block.
     assert!(
         cored.cavity_volume_error < 0.01,

@@ -115,6 +115,8 @@ fn earplug_then_mould_on_a_simulated_ear() {
         let half = f2e_io::read_stl(&mould.join(name)).unwrap();
         let c = check_mesh(&half);
         assert!(c.is_solid(), "{name}: {}", c.failures());
+        // One piece: no crumb of mould material cut off in a pocket of the plug.
+        assert_eq!(c.components, 1, "{name}");
     }
     assert!(mould.join("mould.3mf").exists());
     let report: serde_json::Value =
