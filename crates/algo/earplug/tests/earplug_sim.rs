@@ -132,19 +132,18 @@ fn anatomy_survives_a_tilted_offset_hint() {
     }
 }
 
-/// Known failures since the tenth session: S08 L, S08 R, S09 L, S09 R (the
-/// test stops at the first). On their raw simulated surfaces (a soup of
-/// trimmed pieces, not filtered by `plug_surface` here) the plug's canal
-/// part, on the circle-fitted axis, reaches a wrongly signed region at the
-/// canal wall 1.3-1.9 mm past the entrance (probably the seam where the
-/// canal tube meets the head skin): the plug passes 1.2-1.4 mm through the true skin there (S08 R,
-/// S09 R), or the opening cuts the canal part off with that region (S08 L,
-/// S09 L: 1.2 and 0.5 mm of canal left). A 1 mm canal margin (2 mm is the
-/// default) does not change it. Through `fit2ear earplug` (main pieces only)
-/// S08 L's surface gives a 2322 mm³ plug with its 8 mm canal part; the
-/// other 20 ears pass (contact fit p99 at most 0.014 mm, penetration at
-/// most 0.041 mm; `cargo run --release -p f2e_earplug --example
-/// earplug_dataset` prints all 24).
+/// All 24 ears, raw simulated surfaces (a soup of trimmed pieces, not
+/// filtered by `plug_surface` here; `cargo run --release -p f2e_earplug
+/// --example earplug_dataset` prints all 24). Known failures: S08 L, S08 R,
+/// S09 L, S09 R (the test stops at the first, on the contact fit's p99). On
+/// these four the concha wall rises so steeply over the canal that the
+/// simulator's skin stays as a lid of no thickness over part of the canal's
+/// air (see [`sim_ear::SimEar::in_tissue`]): the contact fit's p99 there is
+/// 0.069-0.084 mm (at most 0.014 on the other 20), and on S08 L and S09 L
+/// the plug keeps only 1.2 and 0.5 mm of canal. Penetration beyond the
+/// allowance is at most 0.041 mm on all 24 (until the eleventh session the
+/// side test called the air under the lid tissue, and S08 R and S09 R
+/// seemed to pass 1.2-1.3 mm through the skin).
 #[test]
 #[ignore = "all 24 ears: about 2 minutes in release on 2 cores; run with --ignored"]
 fn earplug_on_all_simulated_ears() {

@@ -95,7 +95,16 @@ impl SimEar {
     pub fn in_tissue(&self, p: &Vec3) -> bool {
         let q = self.scene.world_to_ear(p);
         let below = q.z < self.geom.skin_z(q.x, q.y);
-        let lumen = q.z < self.geom.canal_entrance.z + 0.0015 && clearance(&q, &self.canal) < 0.0;
+        // The lumen mirrors the simulator's two cuts: the skin goes inside
+        // the canal's clearance (the tube and the ball at its open start)
+        // up to 1.5 mm above the entrance, and the tube stays wherever it
+        // runs below the skin. Where the concha wall rises steeply over the
+        // tube, the skin above that height stays as a lid of no thickness
+        // with the tube's air under it (on S08 and S09): lumen too.
+        let (c0, c1) = (self.canal[0].0, self.canal[1].0);
+        let in_tube = (q - c0).dot(&(c1 - c0)) > 0.0;
+        let lumen = clearance(&q, &self.canal) < 0.0
+            && (q.z < self.geom.canal_entrance.z + 0.0015 || in_tube);
         (below && !lumen) || (q.z > 0.0 && clearance(&q, &self.helix) < 0.0)
     }
 }
