@@ -66,6 +66,11 @@ pub struct FusionConfig {
     pub imu_offset_profile_range_s: f64,
     /// Estimate the joint-log clock offset inside the graph too.
     pub refine_clock_offset: bool,
+    /// A known joint-log clock offset (`t_arm = t_frame + offset`, as
+    /// reported in `calibration.json`), ns, e.g. from a rig whose arm and
+    /// phone share a clock; it is then used as is, neither estimated nor
+    /// refined. Default: none (estimated).
+    pub known_joint_clock_offset_ns: Option<i64>,
     /// Frames between the two poses of a hand-eye / camera-IMU motion pair.
     pub calibration_step_frames: usize,
     /// Gravity magnitude, m/s².
@@ -109,6 +114,7 @@ impl Default for FusionConfig {
             known_imu_time_offset_ns: None,
             imu_offset_profile_range_s: 0.04,
             refine_clock_offset: true,
+            known_joint_clock_offset_ns: None,
             calibration_step_frames: 5,
             gravity_mps2: 9.81,
             accel_bias_prior_sigma_mps2: 0.3,

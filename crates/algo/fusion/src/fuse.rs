@@ -342,7 +342,8 @@ fn calibrate_sensors(input: &FusionInput<'_>, chain: &[Se3], config: &FusionConf
                     })
                     .collect();
                 calibration.joints_clock_offset_ns = Some(setup.clock_offset_ns);
-                calibration.joints_clock_offset_correlation = Some(off.correlation);
+                calibration.joints_clock_offset_correlation =
+                    (!off.correlation.is_nan()).then_some(off.correlation);
                 calibration.flange_from_camera = Some(setup.flange_from_camera);
                 robot_setup = Some(setup);
             }
@@ -445,23 +446,31 @@ fn calibrate_robot(
 ) -> Option<(RobotSetup, calibrate::OffsetEstimate)> {
     let track = Arc::new(JointTrack::new(model, joints)?);
     let joint_times: Vec<i64> = joints.iter().map(|j| j.timestamp_ns).collect();
-    let reference = if use_imu {
-        angular_speed_from_gyro(imu_on_frame_clock)
-    } else {
-        let rot: Vec<(i64, So3)> = times
-            .iter()
-            .zip(chain)
-            .map(|(t, p)| (*t, p.rotation))
-            .collect();
-        angular_speed_from_rotations(&rot).ok()?
+    let off = match config.known_joint_clock_offset_ns {
+        Some(offset_ns) => calibrate::OffsetEstimate {
+            offset_ns,
+            correlation: f64::NAN,
+        },
+        None => {
+            let reference = if use_imu {
+                angular_speed_from_gyro(imu_on_frame_clock)
+            } else {
+                let rot: Vec<(i64, So3)> = times
+                    .iter()
+                    .zip(chain)
+                    .map(|(t, p)| (*t, p.rotation))
+                    .collect();
+                angular_speed_from_rotations(&rot).ok()?
+            };
+            calibrate::joint_clock_offset(
+                &track,
+                &joint_times,
+                times[0],
+                &reference,
+                config.max_joint_clock_offset_s,
+            )?
+        }
     };
-    let off = calibrate::joint_clock_offset(
-        &track,
-        &joint_times,
-        times[0],
-        &reference,
-        config.max_joint_clock_offset_s,
-    )?;
     let flanges: Vec<Se3> = times
         .iter()
         .map(|t| track.base_from_flange(track.relative_s(t + off.offset_ns)))
@@ -475,4 +484,87 @@ fn calibrate_robot(
         },
         off,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use f2e_geom::Vec3;
+
+    /// A smooth joint log at 10 Hz on the arm's clock, the frames at 10 Hz
+    /// on their own, and camera poses from the arm through a hand-eye `x`.
+    fn rig(clock_ns: i64, x: &Se3) -> (Vec<JointMeasurement>, Vec<i64>, Vec<Se3>) {
+        let joints: Vec<JointMeasurement> = (0..80)
+            .map(|k| {
+                let t = k as f64 * 0.1;
+                let mut q = [0.1, -0.3, 0.4, 0.2, -0.5, 0.3];
+                for (j, v) in q.iter_mut().enumerate() {
+                    *v += 0.3 * (0.5 * t + j as f64).sin();
+                }
+                JointMeasurement {
+                    timestamp_ns: 7_000_000_000 + k * 100_000_000,
+                    joints_rad: q,
+                }
+            })
+            .collect();
+        let track = JointTrack::new(RobotModel::Ned, &joints).unwrap();
+        let times: Vec<i64> = (0..60).map(|k| 1_000_000_000 + k * 100_000_000).collect();
+        let chain = times
+            .iter()
+            .map(|t| track.base_from_flange(track.relative_s(t + clock_ns)) * *x)
+            .collect();
+        (joints, times, chain)
+    }
+
+    /// A known clock offset is used as is (even one off the truth), with no
+    /// correlation reported; the hand-eye is solved on it.
+    #[test]
+    fn a_known_joint_clock_offset_is_used_as_is() {
+        let clock_ns = 6_000_000_000 + 123_456_789;
+        let x = Se3::new(
+            So3::exp(&Vec3::new(0.01, -0.015, 0.02)),
+            Vec3::new(0.03, 0.0, 0.02),
+        );
+        let (joints, times, chain) = rig(clock_ns, &x);
+        for known in [clock_ns, clock_ns + 5_000_000] {
+            let config = FusionConfig {
+                known_joint_clock_offset_ns: Some(known),
+                ..FusionConfig::default()
+            };
+            let (setup, off) = calibrate_robot(
+                &joints,
+                RobotModel::Ned,
+                &times,
+                &chain,
+                &[],
+                false,
+                &config,
+            )
+            .unwrap();
+            assert_eq!((setup.clock_offset_ns, off.offset_ns), (known, known));
+            assert!(off.correlation.is_nan());
+            if known == clock_ns {
+                let err = x.inverse() * setup.flange_from_camera;
+                assert!(err.translation.norm() < 1e-6 && err.rotation.angle() < 1e-6);
+            }
+        }
+        // Not known: estimated from the arm's and the frames' angular speed.
+        let (_, off) = calibrate_robot(
+            &joints,
+            RobotModel::Ned,
+            &times,
+            &chain,
+            &[],
+            false,
+            &FusionConfig::default(),
+        )
+        .unwrap();
+        assert!(
+            (off.offset_ns - clock_ns).abs() < 5_000_000,
+            "{}",
+            off.offset_ns
+        );
+        assert!(off.correlation > 0.9);
+    }
 }

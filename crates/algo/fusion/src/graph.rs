@@ -307,7 +307,7 @@ fn add_robot_factors(
     ) else {
         return Ok(0);
     };
-    if !config.refine_clock_offset {
+    if !config.refine_clock_offset || config.known_joint_clock_offset_ns.is_some() {
         problem.set_constant(tau);
     }
     let (st, sr) = (
