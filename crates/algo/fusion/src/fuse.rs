@@ -527,21 +527,14 @@ mod tests {
             Vec3::new(0.03, 0.0, 0.02),
         );
         let (joints, times, chain) = rig(clock_ns, &x);
+        let calibrate = |config: &FusionConfig| {
+            calibrate_robot(&joints, RobotModel::Ned, &times, &chain, &[], false, config).unwrap()
+        };
         for known in [clock_ns, clock_ns + 5_000_000] {
-            let config = FusionConfig {
+            let (setup, off) = calibrate(&FusionConfig {
                 known_joint_clock_offset_ns: Some(known),
                 ..FusionConfig::default()
-            };
-            let (setup, off) = calibrate_robot(
-                &joints,
-                RobotModel::Ned,
-                &times,
-                &chain,
-                &[],
-                false,
-                &config,
-            )
-            .unwrap();
+            });
             assert_eq!((setup.clock_offset_ns, off.offset_ns), (known, known));
             assert!(off.correlation.is_nan());
             if known == clock_ns {
@@ -550,16 +543,7 @@ mod tests {
             }
         }
         // Not known: estimated from the arm's and the frames' angular speed.
-        let (_, off) = calibrate_robot(
-            &joints,
-            RobotModel::Ned,
-            &times,
-            &chain,
-            &[],
-            false,
-            &FusionConfig::default(),
-        )
-        .unwrap();
+        let (_, off) = calibrate(&FusionConfig::default());
         assert!(
             (off.offset_ns - clock_ns).abs() < 5_000_000,
             "{}",
