@@ -62,7 +62,9 @@ pub struct FusionConfig {
     pub known_imu_time_offset_ns: Option<i64>,
     /// Refine the IMU time offset by minimising the solved full graph's cost
     /// within this range around the angular-speed correlation estimate, s
-    /// (about 16 graph solves). 0 disables it. Default 0.04.
+    /// (about 18 graph solves; the search may walk up to a grid step past
+    /// it). 0 disables it. Default 0.08: on the smooth motion of robot scans
+    /// the correlation estimate was up to 45 ms off (24 simulated ones).
     pub imu_offset_profile_range_s: f64,
     /// Estimate the joint-log clock offset inside the graph too.
     pub refine_clock_offset: bool,
@@ -112,7 +114,7 @@ impl Default for FusionConfig {
             max_imu_time_offset_s: 0.2,
             recalibrate_on_vision_graph: true,
             known_imu_time_offset_ns: None,
-            imu_offset_profile_range_s: 0.04,
+            imu_offset_profile_range_s: 0.08,
             refine_clock_offset: true,
             known_joint_clock_offset_ns: None,
             calibration_step_frames: 5,
