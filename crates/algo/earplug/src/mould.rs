@@ -855,8 +855,8 @@ mod tests {
     use f2e_geom::mesh_checks::check_mesh;
 
     /// Half A: a ball, and a box cut off from it that touches half B (the
-    /// slab above z = 1.1 mm) across the parting plane (off the samples). The box goes to B:
-    /// each half is one piece, and no material is lost.
+    /// slab above z = 1.1 mm, off the samples) across the parting plane.
+    /// The box goes to B: each half is one piece, and no material is lost.
     #[test]
     fn a_piece_cut_off_from_one_half_goes_to_the_other() {
         let (lo, hi) = (Vec3::repeat(-5e-3), Vec3::repeat(5e-3));
