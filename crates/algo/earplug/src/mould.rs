@@ -361,6 +361,9 @@ pub fn build_mould_with_cores(
 /// the samples handed over.
 fn hand_over_islands(a: &mut SdfGrid, b: &mut SdfGrid) -> usize {
     let (from_a, from_b) = (a.minor_components(), b.minor_components());
+    if from_a.is_empty() && from_b.is_empty() {
+        return 0;
+    }
     let outside = (0.5 * a.voxel_size_m) as f32;
     let give = |from: &mut SdfGrid, to: &mut SdfGrid, moved: &[usize]| {
         for &i in moved {
