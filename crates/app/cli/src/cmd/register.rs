@@ -42,12 +42,18 @@ pub struct RegisterArgs {
     /// Start the ICP methods from FPFH + RANSAC instead of the identity.
     #[arg(long)]
     pub global_init: bool,
-    /// Voxel size of the clouds, millimetres.
-    #[arg(long, default_value_t = 1.0)]
-    pub voxel_mm: f64,
-    /// RANSAC seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Voxel size of the clouds, millimetres (default 1, or the config's);
+    /// the registration's lengths scale with it.
+    #[arg(long)]
+    pub voxel_mm: Option<f64>,
+    /// RANSAC seed (default 0, or the config's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// A TOML file overriding any subset of `fit2ear config --default`: its
+    /// `[trajectory.cloud]` and `[trajectory.register]` tables make the
+    /// clouds and the registration exactly the pipeline's.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -73,9 +79,12 @@ struct Report {
 
 /// Runs the subcommand.
 pub fn run(args: RegisterArgs) -> anyhow::Result<()> {
-    if !(args.voxel_mm > 0.0 && args.voxel_mm.is_finite()) {
-        bail!("--voxel-mm {} must be > 0", args.voxel_mm);
+    if let Some(v) = args.voxel_mm
+        && !(v > 0.0 && v.is_finite())
+    {
+        bail!("--voxel-mm {v} must be > 0");
     }
+    let (depth_cfg, config) = configs(&args)?;
     let recording = read_recording(&args.recording, &ReadOptions::default())
         .with_context(|| format!("reading recording {}", args.recording.display()))?;
     let find = |n: u32| {
@@ -86,12 +95,6 @@ pub fn run(args: RegisterArgs) -> anyhow::Result<()> {
             .with_context(|| format!("frame {n} not found in {}", args.recording.display()))
     };
     let (si, ti) = (find(args.source)?, find(args.target)?);
-    let voxel_m = args.voxel_mm * 1e-3;
-    let depth_cfg = DepthToCloudConfig {
-        voxel_size_m: voxel_m,
-        ..Default::default()
-    };
-    let config = registration_config(&args, voxel_m);
     let started = Instant::now();
     let source = frame_cloud(&recording.frames[si], &depth_cfg)?;
     let target = frame_cloud(&recording.frames[ti], &depth_cfg)?;
@@ -160,11 +163,28 @@ pub fn run(args: RegisterArgs) -> anyhow::Result<()> {
     print_report(&report, args.json)
 }
 
-fn registration_config(args: &RegisterArgs, voxel_m: f64) -> RegistrationConfig {
-    let mut config = RegistrationConfig::default();
-    config.ransac.seed = args.seed;
-    // The defaults are tuned for 1 mm voxels; scale lengths with the voxel.
-    let s = voxel_m / 0.001;
+/// The cloud and registration settings: the config file's (or the
+/// defaults), at `--voxel-mm` with the lengths scaled to it, `--seed`, and
+/// the local method of `--method`.
+fn configs(args: &RegisterArgs) -> anyhow::Result<(DepthToCloudConfig, RegistrationConfig)> {
+    let (mut cloud, mut config) = match &args.config {
+        Some(path) => {
+            let c = super::reconstruct::load_config(Some(path))?.trajectory;
+            (c.cloud, c.register)
+        }
+        None => (DepthToCloudConfig::default(), RegistrationConfig::default()),
+    };
+    let voxel_m = args.voxel_mm.map_or(
+        if args.config.is_some() {
+            cloud.voxel_size_m
+        } else {
+            0.001
+        },
+        |v| v * 1e-3,
+    );
+    // The lengths are tuned for the cloud's voxel; scale them with the new one.
+    let s = voxel_m / cloud.voxel_size_m;
+    cloud.voxel_size_m = voxel_m;
     config.fpfh.radius_m *= s;
     config.normal.radius_m *= s;
     config.ransac.max_correspondence_distance_m *= s;
@@ -177,12 +197,17 @@ fn registration_config(args: &RegisterArgs, voxel_m: f64) -> RegistrationConfig 
     }
     config.icp.max_correspondence_distance_m *= s;
     config.max_rmse_m *= s;
+    if let Some(seed) = args.seed {
+        config.ransac.seed = seed;
+    } else if args.config.is_none() {
+        config.ransac.seed = 0;
+    }
     config.method = match args.method {
         Method::Gicp => LocalMethod::Gicp,
         Method::Colored => LocalMethod::Colored,
         _ => LocalMethod::PointToPlane,
     };
-    config
+    Ok((cloud, config))
 }
 
 fn frame_cloud(frame: &Frame, config: &DepthToCloudConfig) -> anyhow::Result<f2e_geom::PointCloud> {
