@@ -174,14 +174,7 @@ fn configs(args: &RegisterArgs) -> anyhow::Result<(DepthToCloudConfig, Registrat
         }
         None => (DepthToCloudConfig::default(), RegistrationConfig::default()),
     };
-    let voxel_m = args.voxel_mm.map_or(
-        if args.config.is_some() {
-            cloud.voxel_size_m
-        } else {
-            0.001
-        },
-        |v| v * 1e-3,
-    );
+    let voxel_m = args.voxel_mm.map_or(cloud.voxel_size_m, |v| v * 1e-3);
     // The lengths are tuned for the cloud's voxel; scale them with the new one.
     let s = voxel_m / cloud.voxel_size_m;
     cloud.voxel_size_m = voxel_m;
@@ -199,8 +192,6 @@ fn configs(args: &RegisterArgs) -> anyhow::Result<(DepthToCloudConfig, Registrat
     config.max_rmse_m *= s;
     if let Some(seed) = args.seed {
         config.ransac.seed = seed;
-    } else if args.config.is_none() {
-        config.ransac.seed = 0;
     }
     config.method = match args.method {
         Method::Gicp => LocalMethod::Gicp,
