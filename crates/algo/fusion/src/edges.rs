@@ -64,6 +64,32 @@ pub fn group_pairs(num_frames: usize, group_size: usize) -> Vec<(usize, usize, E
     out
 }
 
+/// Pairs across each boundary between consecutive groups of `group_size`
+/// frames: every frame within `reach` frames before a boundary with every
+/// frame within `reach` after it, less the consecutive pair. Without them a
+/// group's end is held to the next group by that single edge. `reach` is at
+/// most `group_size` (so a pair crosses one boundary only).
+pub fn group_link_pairs(
+    num_frames: usize,
+    group_size: usize,
+    reach: usize,
+) -> Vec<(usize, usize, EdgeKind)> {
+    let reach = reach.min(group_size);
+    let mut out = Vec::new();
+    let mut boundary = group_size.max(1);
+    while boundary < num_frames {
+        for i in boundary.saturating_sub(reach)..boundary {
+            for j in boundary..(boundary + reach).min(num_frames) {
+                if j > i + 1 {
+                    out.push((i, j, EdgeKind::Group));
+                }
+            }
+        }
+        boundary += group_size.max(1);
+    }
+    out
+}
+
 /// Loop-closure candidates from a trajectory estimate: far apart in time, close
 /// in space and viewing direction; at most `loop_max_per_frame` per frame, the
 /// closest first.
@@ -158,6 +184,23 @@ mod tests {
         assert_eq!(g.len(), 12);
         assert!(g.iter().all(|&(i, j, _)| j > i + 1 && i / 5 == j / 5));
         assert_eq!(consecutive_pairs(12).len(), 11);
+    }
+
+    #[test]
+    fn group_links_cross_each_boundary_once() {
+        // Boundaries at 5 and 10: (3, 5), (3, 6), (4, 6), then (8, 10), (8, 11), (9, 11).
+        let links = group_link_pairs(12, 5, 2);
+        let ij: Vec<(usize, usize)> = links.iter().map(|&(i, j, _)| (i, j)).collect();
+        assert_eq!(ij, vec![(3, 5), (3, 6), (4, 6), (8, 10), (8, 11), (9, 11)]);
+        // None is consecutive or inside a group, so none repeats another edge.
+        assert!(links.iter().all(|&(i, j, _)| j > i + 1 && i / 5 != j / 5));
+        assert!(group_link_pairs(12, 5, 0).is_empty());
+        // A reach beyond the group is clamped: no pair crosses two boundaries.
+        let wide = group_link_pairs(20, 3, 9);
+        assert!(wide.iter().all(|&(i, j, _)| j / 3 == i / 3 + 1));
+        let mut unique = wide.clone();
+        unique.dedup();
+        assert_eq!(unique.len(), wide.len());
     }
 
     #[test]

@@ -11,7 +11,8 @@ use crate::FusionError;
 use crate::calibrate;
 use crate::config::FusionConfig;
 use crate::edges::{
-    RegistrationEdge, consecutive_pairs, group_pairs, loop_closure_pairs, register_pairs,
+    RegistrationEdge, consecutive_pairs, group_link_pairs, group_pairs, loop_closure_pairs,
+    register_pairs,
 };
 use crate::graph::{GraphSetup, ImuSetup, RobotSetup, solve_graph};
 use crate::joint_track::{JointMeasurement, JointTrack};
@@ -75,6 +76,11 @@ pub fn fuse(
     // 5. Group pairs (full smoothing) and loop closures, guessed from the
     //    initial poses so that global registration is only a fallback.
     let mut pairs = group_pairs(n, config.group_size);
+    pairs.extend(group_link_pairs(
+        n,
+        config.group_size,
+        config.group_link_frames,
+    ));
     if config.loop_closures && sensors.robot.is_none() {
         pairs.extend(loop_closure_pairs(&sensors.initial, config));
     }
