@@ -74,18 +74,15 @@ pub fn group_link_pairs(
     group_size: usize,
     reach: usize,
 ) -> Vec<(usize, usize, EdgeKind)> {
-    let reach = reach.min(group_size);
+    let g = group_size.max(1);
+    let reach = reach.min(g);
     let mut out = Vec::new();
-    let mut boundary = group_size.max(1);
-    while boundary < num_frames {
-        for i in boundary.saturating_sub(reach)..boundary {
-            for j in boundary..(boundary + reach).min(num_frames) {
-                if j > i + 1 {
-                    out.push((i, j, EdgeKind::Group));
-                }
+    for boundary in (g..num_frames).step_by(g) {
+        for i in boundary - reach..boundary {
+            for j in (boundary..(boundary + reach).min(num_frames)).filter(|&j| j > i + 1) {
+                out.push((i, j, EdgeKind::Group));
             }
         }
-        boundary += group_size.max(1);
     }
     out
 }
@@ -198,7 +195,8 @@ mod tests {
         // A reach beyond the group is clamped: no pair crosses two boundaries.
         let wide = group_link_pairs(20, 3, 9);
         assert!(wide.iter().all(|&(i, j, _)| j / 3 == i / 3 + 1));
-        let mut unique = wide.clone();
+        let mut unique: Vec<(usize, usize)> = wide.iter().map(|&(i, j, _)| (i, j)).collect();
+        unique.sort_unstable();
         unique.dedup();
         assert_eq!(unique.len(), wide.len());
     }
