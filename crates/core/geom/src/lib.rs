@@ -28,6 +28,7 @@ pub mod mesh_checks;
 pub mod nn;
 pub mod normals;
 pub mod point_cloud;
+mod radix_sort;
 pub mod testing;
 pub mod types;
 pub mod voxel_downsample;
