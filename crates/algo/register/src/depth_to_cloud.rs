@@ -130,8 +130,10 @@ impl DepthToCloudConfig {
 /// normals towards the camera and, when `rgb` is given, colours in [0, 1]
 /// (the JPEG's sRGB values / 255). `camera` may be referred to any size with
 /// the depth map's aspect ratio; it is scaled to the depth map. `rgb` is an
-/// RGB8 image (`data`, `width`, `height`) of the depth size or an integer
-/// multiple of it; each point takes the mean colour of its pixel's block.
+/// RGB8 image (`data`, `width`, `height`) covering the depth map's field
+/// of view, of any size (the depth size, a multiple of it, integer or not,
+/// or smaller); each point takes the mean colour of the image pixels behind
+/// its depth pixel (at least one).
 pub fn depth_to_cloud(
     depth_m: &[f32],
     width: u32,
@@ -184,8 +186,8 @@ pub fn depth_to_cloud(
                 continue;
             }
             points.push(p);
-            if let (Some((data, iw, _)), Some(s)) = (rgb, color_scale) {
-                colors.push(block_mean_color(data, iw as usize, col, row, s));
+            if let (Some((data, _, _)), Some(scale)) = (rgb, &color_scale) {
+                colors.push(block_mean_color(data, scale, col, row));
             }
         }
     }
@@ -282,20 +284,23 @@ fn valid_mask(depth_m: &[f32], w: usize, h: usize, config: &DepthToCloudConfig) 
     valid
 }
 
-/// The integer factor between the RGB image and the depth map.
+/// The RGB image's size over the depth map's along each axis: the image
+/// covers the depth map's field of view (as the TSDF assumes), at any size:
+/// an integer multiple (640x480 depth with a 1920x1440 frame), a
+/// non-integer one (a 1600x1200 frame), or even smaller.
 fn color_scale(
     (data, iw, ih): (&[u8], u32, u32),
     width: u32,
     height: u32,
-) -> Result<usize, RegisterError> {
-    let s = iw / width;
-    if s == 0 || iw != s * width || ih != s * height {
+) -> Result<ColorScale, RegisterError> {
+    if iw == 0 || ih == 0 {
         return Err(RegisterError::SizeMismatch {
             what: "RGB image",
             got: format!("{iw}x{ih}"),
-            expected: format!("an integer multiple of the {width}x{height} depth map"),
+            expected: "a non-empty image".into(),
         });
     }
+    let (sx, sy) = (iw as f64 / width as f64, ih as f64 / height as f64);
     if data.len() != 3 * iw as usize * ih as usize {
         return Err(RegisterError::SizeMismatch {
             what: "RGB image bytes",
@@ -303,21 +308,48 @@ fn color_scale(
             expected: format!("3 x {iw} x {ih} = {}", 3 * iw as usize * ih as usize),
         });
     }
-    Ok(s as usize)
+    Ok(ColorScale {
+        x: sx,
+        y: sy,
+        width: iw as usize,
+        height: ih as usize,
+    })
 }
 
-/// Mean RGB in [0, 1] of the `s` x `s` block behind depth pixel (`col`, `row`).
-fn block_mean_color(data: &[u8], iw: usize, col: usize, row: usize, s: usize) -> [f32; 3] {
+/// Image pixels per depth pixel along each axis, and the image size.
+#[derive(Clone, Copy, Debug)]
+struct ColorScale {
+    x: f64,
+    y: f64,
+    width: usize,
+    height: usize,
+}
+
+impl ColorScale {
+    /// The image pixels `[start, end)` behind depth pixels `i` along an
+    /// axis of `scale` and image length `len`: `⌊i s⌋ .. ⌊(i + 1) s⌋`, at
+    /// least one (for an integer factor `s`, the `s` x `s` block).
+    fn span(i: usize, scale: f64, len: usize) -> (usize, usize) {
+        let start = ((i as f64 * scale) as usize).min(len - 1);
+        let end = (((i + 1) as f64 * scale) as usize).clamp(start + 1, len);
+        (start, end)
+    }
+}
+
+/// Mean RGB in [0, 1] of the image block behind depth pixel (`col`, `row`).
+fn block_mean_color(data: &[u8], scale: &ColorScale, col: usize, row: usize) -> [f32; 3] {
+    let (x0, x1) = ColorScale::span(col, scale.x, scale.width);
+    let (y0, y1) = ColorScale::span(row, scale.y, scale.height);
     let mut acc = [0u32; 3];
-    for y in row * s..(row + 1) * s {
-        for x in col * s..(col + 1) * s {
-            let k = 3 * (y * iw + x);
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let k = 3 * (y * scale.width + x);
             for (a, &v) in acc.iter_mut().zip(&data[k..k + 3]) {
                 *a += v as u32;
             }
         }
     }
-    let n = (s * s) as f32 * 255.0;
+    let n = ((x1 - x0) * (y1 - y0)) as f32 * 255.0;
     [acc[0] as f32 / n, acc[1] as f32 / n, acc[2] as f32 / n]
 }
 
@@ -464,7 +496,45 @@ mod tests {
         let colors = c.colors.unwrap();
         assert_eq!(colors[0], [1.0, 0.5, 0.0]);
         assert_eq!(colors[39], [0.0, 0.5, 0.0]);
+        // An empty image, or one whose bytes do not match its size: errors.
+        assert!(depth_to_cloud(&depth, 40, 30, &camera(), Some((&[], 0, 0)), &config).is_err());
         assert!(depth_to_cloud(&depth, 40, 30, &camera(), Some((&img, 70, 60)), &config).is_err());
+        // A smaller image: each depth pixel takes the one image pixel behind it.
+        let small: Vec<u8> = (0..20 * 15).flat_map(|i| [(i % 20) as u8, 0, 0]).collect();
+        let c = depth_to_cloud(&depth, 40, 30, &camera(), Some((&small, 20, 15)), &config).unwrap();
+        let colors = c.colors.unwrap();
+        assert_eq!(colors[5][0], 2.0 / 255.0);
+        assert_eq!(colors[6][0], 3.0 / 255.0);
+    }
+
+    /// An image 2.5 times the depth map (a 1600x1200 frame with 640x480
+    /// depth): each depth pixel takes the mean of the image pixels behind
+    /// it, `⌊2.5 i⌋ .. ⌊2.5 (i + 1)⌋` along each axis.
+    #[test]
+    fn colours_come_from_the_pixels_behind_at_a_non_integer_scale() {
+        let depth = vec![0.2f32; 40 * 30];
+        let (w, h) = (100usize, 75usize);
+        let mut img = vec![0u8; w * h * 3];
+        for y in 0..h {
+            for x in 0..w {
+                img[3 * (y * w + x)] = (x % 256) as u8;
+                img[3 * (y * w + x) + 1] = (y % 256) as u8;
+            }
+        }
+        let config = DepthToCloudConfig {
+            voxel_size_m: 0.0,
+            target_crop_radius_m: 0.0,
+            ..Default::default()
+        };
+        let c = depth_to_cloud(&depth, 40, 30, &camera(), Some((&img, 100, 75)), &config).unwrap();
+        let colors = c.colors.unwrap();
+        let mean = |a: usize, b: usize| (a..b).sum::<usize>() as f32 / (b - a) as f32 / 255.0;
+        // Depth pixel (1, 0): image columns 2..5 (x = 2, 3, 4), rows 0..2.
+        assert_eq!(colors[1][0], mean(2, 5));
+        assert_eq!(colors[1][1], mean(0, 2));
+        // Depth pixel (39, 29): columns 97..100, rows 72..75.
+        assert_eq!(colors[40 * 30 - 1][0], mean(97, 100));
+        assert_eq!(colors[40 * 30 - 1][1], mean(72, 75));
     }
 
     #[test]
