@@ -9,6 +9,10 @@ edge-length + distance checkers, same iterations/confidence), point-to-plane
 ICP from the RANSAC result. Prints one markdown table. Each side's stages
 build their own indices (Open3D's FPFH, RANSAC and ICP each build a k-d
 tree; ours build a grid, or a k-d tree where the cloud does not suit one).
+Our ICP result carries the 6x6 information matrix a pose-graph edge needs;
+Open3D's `registration_icp` does not, so the table also times Open3D's ICP
+followed by `get_information_matrix_from_point_clouds` (what its multiway
+registration does per edge) as "ICP + information matrix".
 """
 import json
 import pathlib
@@ -53,7 +57,7 @@ def main():
         truth = np.array(pair["truth"])
         # Same timing as ours: with params["repeat"] = N, each stage's time is
         # the fastest of N runs; accuracy is that of the first run.
-        times = [float("inf")] * 3
+        times = [float("inf")] * 4
         first = None
         for _ in range(p.get("repeat", 1)):
             t0 = time.perf_counter()
@@ -76,12 +80,15 @@ def main():
                                            relative_rmse=p.get("icp_relative_rmse", 1e-6),
                                            max_iteration=p["icp_max_iterations"]))
             t3 = time.perf_counter()
-            times = [min(a, b) for a, b in zip(times, [t1 - t0, t2 - t1, t3 - t2])]
+            reg.get_information_matrix_from_point_clouds(
+                src, tgt, p["icp_max_correspondence_distance_m"], icp.transformation)
+            t4 = time.perf_counter()
+            times = [min(a, b) for a, b in zip(times, [t1 - t0, t2 - t1, t3 - t2, t4 - t2])]
             first = first or (g, icp)
         g, icp = first
         gd, gm = err(g.transformation, truth)
         rd, rm = err(icp.transformation, truth)
-        o3d_rows.append({"fpfh_s": times[0], "ransac_s": times[1], "icp_s": times[2],
+        o3d_rows.append({"fpfh_s": times[0], "ransac_s": times[1], "icp_s": times[2], "icp_info_s": times[3],
                          "global_rot_deg": gd, "global_trans_mm": gm, "rot_deg": rd, "trans_mm": rm})
     ours_rows = [q["ours"] for q in ours["pairs"]]
     n = len(ours_rows)
@@ -97,6 +104,10 @@ def main():
         a = np.mean([r[key] for r in ours_rows]) * 1e3
         b = np.mean([r[key] for r in o3d_rows]) * 1e3
         print(f"| {name} | {a:.1f} | {b:.1f} | {b / a:.2f}x |")
+    # Ours: the ICP time already includes the information matrix.
+    a = np.mean([r["icp_s"] for r in ours_rows]) * 1e3
+    b = np.mean([r["icp_info_s"] for r in o3d_rows]) * 1e3
+    print(f"| ICP + information matrix (an edge) | {a:.1f} | {b:.1f} | {b / a:.2f}x |")
     a = np.mean([r["fpfh_s"] + r["ransac_s"] for r in ours_rows]) * 1e3
     b = np.mean([r["fpfh_s"] + r["ransac_s"] for r in o3d_rows]) * 1e3
     print(f"| FPFH + RANSAC | {a:.1f} | {b:.1f} | {b / a:.2f}x |")
