@@ -44,7 +44,12 @@ pub fn voxel_downsample(cloud: &PointCloud, voxel_size_m: f64) -> Result<PointCl
                 .iter()
                 .zip(0u32..)
                 .map(|(k, j)| {
-                    let field = |a: usize| ((k[a] as i128 - lo[a] as i128) as u64) << shifts[a];
+                    // A shift of 64 only comes with a field of width 0 (value 0).
+                    let field = |a: usize| {
+                        ((k[a] as i128 - lo[a] as i128) as u64)
+                            .checked_shl(shifts[a])
+                            .unwrap_or(0)
+                    };
                     (field(0) | field(1) | field(2), j)
                 })
                 .collect();
@@ -179,18 +184,25 @@ mod tests {
     }
 
     /// Bit for bit what an ordered map of voxel sums gives (the definition),
-    /// with normals and colours, on a cloud whose keys pack into a u64 and on
-    /// one spread too far for that (the sorted-triple path).
+    /// with normals and colours, on a cloud whose keys pack into a u64, on
+    /// one spread too far for that (the sorted-triple path), and on a flat
+    /// one whose two spread axes take all 64 bits (a shift of 64 for the
+    /// flat axis, which must not overflow).
     #[test]
     fn equals_an_ordered_map_of_voxel_sums() {
         use std::collections::BTreeMap;
-        // Keys within ±20 voxels, then up to ±2e6 (beyond the u64 packing).
-        for (spread, voxel) in [(0.05, 0.0025), (1e6, 0.5)] {
+        // Keys within ±20 voxels, then up to ±2e6 (beyond the u64 packing),
+        // then x constant with y and z over 3e9 voxels (32 bits each).
+        for (spread, voxel, x_factor) in [(0.05, 0.0025, 1.0), (1e6, 0.5, 1.0), (1.5e9, 1.0, 0.0)] {
             let n = 3000;
             let pts: Vec<Vec3> = (0..n)
                 .map(|i| {
                     let t = i as f64;
-                    Vec3::new((t * 0.37).sin(), (t * 0.11).cos(), (t * 0.013).sin()) * spread
+                    Vec3::new(
+                        x_factor * (t * 0.37).sin(),
+                        (t * 0.11).cos(),
+                        (t * 0.013).sin(),
+                    ) * spread
                 })
                 .collect();
             let normals: Vec<Vec3> = (0..n)
