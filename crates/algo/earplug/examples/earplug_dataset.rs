@@ -7,7 +7,8 @@
 //! # ... and the mould of each plug:
 //! cargo run --release -p f2e_earplug --example earplug_dataset -- --mould
 //! # a few: --subjects 1,2 --sides L; other plugs: --vent-mm 0 (solid), --no-tab;
-//! # --no-cores: mould the vent as part of the cavity instead of with core pins
+//! # --no-cores: mould the vent as part of the cavity instead of with core pins;
+//! # --mould-voxel-mm 0.125: sample the mould finer (default 0.25)
 //! # a reconstructed ear model (e.g. from `fit2ear demo --out /tmp/demo-ep`), measured on the true surface:
 //! cargo run --release -p f2e_earplug --example earplug_dataset -- \
 //!     --ear /tmp/demo-ep/result/ear.ply --truth /tmp/demo-ep/sim01_R_R_F/groundtruth/surface.ply \
@@ -49,6 +50,8 @@ struct Args {
     vent_mm: Option<f64>,
     pull_tab: bool,
     cores: bool,
+    /// The mould's sampling voxel, mm (default: `MouldConfig`'s).
+    mould_voxel_mm: Option<f64>,
 }
 
 fn parse() -> Args {
@@ -63,6 +66,7 @@ fn parse() -> Args {
         vent_mm: None,
         pull_tab: true,
         cores: true,
+        mould_voxel_mm: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -71,6 +75,7 @@ fn parse() -> Args {
             "--card" => a.card = true,
             "--no-tab" => a.pull_tab = false,
             "--no-cores" => a.cores = false,
+            "--mould-voxel-mm" => a.mould_voxel_mm = it.next().map(|s| s.parse().unwrap()),
             "--vent-mm" => a.vent_mm = it.next().map(|s| s.parse().unwrap()),
             "--subjects" => a.subjects = sim_ear::parse_subjects(&it.next().unwrap()),
             "--sides" => a.sides = sim_ear::parse_sides(&it.next().unwrap()),
@@ -118,7 +123,10 @@ fn main() {
     if let Some(v) = args.vent_mm {
         config.vent_diameter_m = (v > 0.0).then_some(v * 1e-3);
     }
-    let mould_config = MouldConfig::default();
+    let mut mould_config = MouldConfig::default();
+    if let Some(v) = args.mould_voxel_mm {
+        mould_config.voxel_size_m = v * 1e-3;
+    }
     let mut worst = Worst::default();
     println!(
         "| ear | plug s | volume mm³ | canal mm | wall mm | contact n | fit p99 mm | fit max mm | fit max closed-form side mm | penetration mm | at |{}",
