@@ -8,8 +8,8 @@
 //! the scan saw). A pull tab is added and a vent/sound bore subtracted:
 //!
 //! `plug = max(-(d_skin + fit), min(max(face, min(concha, canal)), tab))`,
-//! then `max(plug, -vent)`, the component holding the deepest interior
-//! sample (sealed voids filled), marching cubes, a morphological opening
+//! the component holding the deepest interior sample (sealed voids
+//! filled), then `max(plug, -vent)`, marching cubes, a morphological opening
 //! (fins and feather edges thinner than a ball go), and the mesh checks.
 //!
 //! The skin distance is exact within a band and its sign is checked: small
@@ -334,15 +334,27 @@ impl PlugLayout {
     /// allowance. Where the cheap terms alone are already farther outside than
     /// [`SHORTCUT_VOXELS`] voxels the skin is not queried: no marching-cubes
     /// edge reaches such a sample (the terms are 1-Lipschitz, or nearly).
+    /// The vent is not in it: it is bored afterwards ([`Self::bored`]), once
+    /// the solid is one piece with its sealed pockets filled.
     fn value(&self, p: &Vec3, voxel_m: f64, skin_sd: f64) -> f64 {
-        let (body, tab, vent) = self.shape_terms(p);
+        let (body, tab, _) = self.shape_terms(p);
         let shape = body.min(tab);
-        let plug = if shape > SHORTCUT_VOXELS * voxel_m || skin_sd.is_nan() {
+        if shape > SHORTCUT_VOXELS * voxel_m || skin_sd.is_nan() {
             shape
         } else {
             shape.max(-(skin_sd + self.fit_m))
-        };
-        plug.max(-vent)
+        }
+    }
+
+    /// The plug field `value` at `p` with the vent bored through it.
+    fn bored(&self, p: &Vec3, value: f64) -> f64 {
+        match &self.vent {
+            Some((path, r)) => value.max(
+                r - segment_distance(p, &path[0], &path[1])
+                    .min(segment_distance(p, &path[1], &path[2])),
+            ),
+            None => value,
+        }
     }
 
     fn bounds(&self) -> (Vec3, Vec3) {
@@ -522,6 +534,18 @@ fn build(
     // air) would be voids in the plug.
     let filled = timed("fill cavities", || grid.fill_cavities());
     tracing::debug!(dims = ?grid.dims, kept, filled, "earplug grid");
+    // Only now the vent: bored first, it would open the sealed pockets to
+    // the air, and they would stay voids round the bore (measured on 4 of
+    // 24 simulated ears: 363-1126 mm³ of plug lost, the canal part with it
+    // after the opening, where elsewhere the bore takes its own 15 mm³).
+    if layout.vent.is_some() {
+        timed("vent", || {
+            grid.values.par_iter_mut().enumerate().for_each(|(i, v)| {
+                let p = skin.position(i % nx, (i / nx) % ny, i / (nx * ny));
+                *v = layout.bored(&p, *v as f64) as f32;
+            })
+        });
+    }
     if config.opening_radius_m > 0.0 {
         // Intersected with the raw field: where the opening changes nothing
         // the raw surface stays (no second resampling of the skin contact).

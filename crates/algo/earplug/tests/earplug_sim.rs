@@ -87,6 +87,42 @@ fn earplug_on_one_simulated_ear() {
     );
 }
 
+/// The vent takes its bore from the plug and nothing more. On this ear the
+/// solid has sealed pockets of "tissue" samples inside (filled); a bore made
+/// before the filling opened them to the air, and the plug lost 1126 of its
+/// 2303 mm³, the canal part with them.
+#[test]
+fn the_vent_takes_only_its_bore() {
+    let ear = sim_ear::sim_ear(9, Side::Left, false);
+    let anatomy = detect_anatomy(&ear.mesh, Some(&ear.hint)).unwrap();
+    let vented = EarplugConfig::default();
+    let solid = EarplugConfig {
+        vent_diameter_m: None,
+        ..vented.clone()
+    };
+    let with_vent = build_earplug(&ear.mesh, &anatomy, &vented).unwrap();
+    let without = build_earplug(&ear.mesh, &anatomy, &solid).unwrap();
+    let bore = with_vent.vent.unwrap();
+    let length_m = (bore.path[1] - bore.path[0]).norm() + (bore.path[2] - bore.path[1]).norm();
+    // The bore's volume if all of its centreline lay in the plug: an upper bound.
+    let bore_m3 = std::f64::consts::PI * bore.radius_m.powi(2) * length_m;
+    let lost_m3 = without.volume_m3 - with_vent.volume_m3;
+    eprintln!(
+        "{}: {:.0} mm3 without the vent, {:.0} with it, bore at most {:.1} mm3",
+        ear.label,
+        without.volume_m3 * 1e9,
+        with_vent.volume_m3 * 1e9,
+        bore_m3 * 1e9
+    );
+    assert!(
+        lost_m3 > 0.0 && lost_m3 < 1.2 * bore_m3,
+        "the vent took {} mm3, its bore at most {} mm3",
+        lost_m3 * 1e9,
+        bore_m3 * 1e9
+    );
+    assert!((with_vent.canal_length_m - without.canal_length_m).abs() < 0.5e-3);
+}
+
 /// The side test itself: points well above / below the skin of the concha
 /// floor and inside the canal lumen are classified as the simulator built them.
 #[test]
