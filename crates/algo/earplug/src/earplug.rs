@@ -323,10 +323,14 @@ impl PlugLayout {
         let tab = self
             .tab
             .map_or(f64::INFINITY, |(a, b, r)| capsule(p, &a, &b, r));
-        let vent = self.vent.as_ref().map_or(f64::INFINITY, |(path, r)| {
+        (face.max(concha.min(canal)), tab, self.vent_distance(p))
+    }
+
+    /// Signed distance to the vent bore (negative inside; infinite with none).
+    fn vent_distance(&self, p: &Vec3) -> f64 {
+        self.vent.as_ref().map_or(f64::INFINITY, |(path, r)| {
             segment_distance(p, &path[0], &path[1]).min(segment_distance(p, &path[1], &path[2])) - r
-        });
-        (face.max(concha.min(canal)), tab, vent)
+        })
     }
 
     /// The plug field at `p`. The skin term bounds everything, the tab
@@ -348,13 +352,7 @@ impl PlugLayout {
 
     /// The plug field `value` at `p` with the vent bored through it.
     fn bored(&self, p: &Vec3, value: f64) -> f64 {
-        match &self.vent {
-            Some((path, r)) => value.max(
-                r - segment_distance(p, &path[0], &path[1])
-                    .min(segment_distance(p, &path[1], &path[2])),
-            ),
-            None => value,
-        }
+        value.max(-self.vent_distance(p))
     }
 
     fn bounds(&self) -> (Vec3, Vec3) {
