@@ -293,8 +293,9 @@ impl PlugLayout {
         }
     }
 
-    /// Everything except the skin term (cheap; bounds the plug).
-    fn shape_terms(&self, p: &Vec3) -> (f64, f64, f64) {
+    /// The body and the tab: everything but the skin and the vent (cheap;
+    /// bounds the plug).
+    fn shape_terms(&self, p: &Vec3) -> (f64, f64) {
         let face = half_space(p, &self.face_point, &self.outward);
         let concha = capped_cylinder(
             p,
@@ -323,7 +324,7 @@ impl PlugLayout {
         let tab = self
             .tab
             .map_or(f64::INFINITY, |(a, b, r)| capsule(p, &a, &b, r));
-        (face.max(concha.min(canal)), tab, self.vent_distance(p))
+        (face.max(concha.min(canal)), tab)
     }
 
     /// Signed distance to the vent bore (negative inside; infinite with none).
@@ -341,7 +342,7 @@ impl PlugLayout {
     /// The vent is not in it: it is bored afterwards ([`Self::bored`]), once
     /// the solid is one piece with its sealed pockets filled.
     fn value(&self, p: &Vec3, voxel_m: f64, skin_sd: f64) -> f64 {
-        let (body, tab, _) = self.shape_terms(p);
+        let (body, tab) = self.shape_terms(p);
         let shape = body.min(tab);
         if shape > SHORTCUT_VOXELS * voxel_m || skin_sd.is_nan() {
             shape
@@ -471,7 +472,7 @@ fn build(
         layout_grid.map_rows(
             || None::<Vec3>,
             |i, p, _, known| {
-                let (body, tab, _) = layout.shape_terms(p);
+                let (body, tab) = layout.shape_terms(p);
                 if body.min(tab) > SHORTCUT_VOXELS * voxel {
                     return f64::NAN;
                 }
@@ -753,7 +754,8 @@ fn classify_skin_contact(
     mesh.vertices
         .par_iter()
         .map(|v| {
-            let (body, tab, vent) = layout.shape_terms(v);
+            let (body, tab) = layout.shape_terms(v);
+            let vent = layout.vent_distance(v);
             let skin = -(skin_sd(v) + layout.fit_m);
             skin.abs() < 0.5 * voxel_m && body < -voxel_m && tab > voxel_m && vent > voxel_m
         })
