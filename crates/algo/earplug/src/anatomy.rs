@@ -17,14 +17,16 @@
 //!    sees only one wall and the centroids lean towards it;
 //! 4. the concha: the rim height in 24 directions around the entrance (the
 //!    highest skin in each sector); a low quantile of those heights is the
-//!    faceplate level, and the skin below it connected to the canal is the
-//!    bowl, whose centroid at faceplate level is the concha centre.
+//!    faceplate level, and the skin below it connected to the canal (along
+//!    the mesh or across gaps under 0.8 mm, so a model in pieces has the
+//!    bowl a connected one has) is the bowl, whose centroid at faceplate
+//!    level is the concha centre.
 //!
 //! This follows the "align to a canal-axis frame, keep the concha and the canal
 //! to the first bend, trim with an aperture plane" recipe of earmould design
 //! (see `domain-facts.md` §5).
 
-use f2e_geom::{TriangleMesh, Vec3};
+use f2e_geom::{KdTree, NearestNeighbors, TriangleMesh, Vec3};
 
 use crate::error::EarplugError;
 
@@ -81,6 +83,10 @@ const MIN_CONCHA_DEPTH_M: f64 = 2.5e-3;
 /// reconstructed simulated ears, at most 14.3 mm on the others); the next
 /// track is preferred, m.
 const MAX_CONCHA_DEPTH_M: f64 = 16e-3;
+/// Skin pieces closer than this join the concha bowl: the seams of a surface
+/// soup and small cracks (the simulator's true surface has gaps up to 0.65 mm
+/// between its trimmed pieces), but not the two sides of a fold, m.
+const BOWL_BRIDGE_M: f64 = 0.8e-3;
 /// Largest accepted concha radius, m.
 const MAX_CONCHA_RADIUS_M: f64 = 14e-3;
 /// Tilts of the multi-start outward candidates from the rough outward, degrees.
@@ -680,7 +686,21 @@ fn fit_concha(
     }
     rims.sort_by(f64::total_cmp);
     let face_h = rims[((rims.len() - 1) as f64 * RIM_QUANTILE) as usize].max(MIN_CONCHA_DEPTH_M);
-    // The bowl: skin below the faceplate, connected to the canal, within the search radius.
+    // The bowl: skin below the faceplate, connected to the canal, within the
+    // search radius. Connected through the mesh or across gaps narrower than
+    // [`BOWL_BRIDGE_M`]: an ear model in pieces (a surface soup, a canal cut
+    // off by a ring the scan never saw) would otherwise give only the piece
+    // the canal is on, e.g. the canal's mouth for a bowl 6-7 mm across where
+    // the connected skin's is 9-14 mm.
+    let in_bowl = |p: &Vec3| {
+        let rel = p - origin;
+        height(p) < face_h && (rel - outward * rel.dot(outward)).norm() < CANAL_SEARCH_M
+    };
+    let candidates: Vec<usize> = (0..ear.vertices.len())
+        .filter(|&i| in_bowl(&ear.vertices[i]))
+        .collect();
+    let candidate_points: Vec<Vec3> = candidates.iter().map(|&i| ear.vertices[i]).collect();
+    let near_index = KdTree::new(&candidate_points);
     let mut adjacency: Vec<Vec<u32>> = vec![Vec::new(); ear.vertices.len()];
     for t in &ear.triangles {
         for k in 0..3 {
@@ -688,15 +708,12 @@ fn fit_concha(
             adjacency[t[(k + 1) % 3] as usize].push(t[k]);
         }
     }
-    let in_bowl = |p: &Vec3| {
-        let rel = p - origin;
-        height(p) < face_h && (rel - outward * rel.dot(outward)).norm() < CANAL_SEARCH_M
-    };
     let mut seen = vec![false; ear.vertices.len()];
     let mut stack = vec![deepest];
     seen[deepest] = true;
     let (mut sum, mut count) = (Vec3::zeros(), 0usize);
     let mut members = Vec::new();
+    let mut close = Vec::new();
     while let Some(i) = stack.pop() {
         let p = ear.vertices[i];
         if height(&p) > -canal.radius_m {
@@ -704,8 +721,9 @@ fn fit_concha(
             count += 1;
             members.push(p);
         }
-        for &j in &adjacency[i] {
-            let j = j as usize;
+        near_index.radius_unsorted(&p, BOWL_BRIDGE_M, &mut close);
+        let bridged = close.iter().map(|n| candidates[n.index]);
+        for j in adjacency[i].iter().map(|&j| j as usize).chain(bridged) {
             if !seen[j] && in_bowl(&ear.vertices[j]) {
                 seen[j] = true;
                 stack.push(j);
@@ -728,6 +746,14 @@ fn fit_concha(
         .collect();
     radii.sort_by(f64::total_cmp);
     let radius = radii[(radii.len() - 1) * 9 / 10].min(MAX_CONCHA_RADIUS_M);
+    tracing::debug!(
+        face_h_mm = face_h * 1e3,
+        rims_mm = ?rims.iter().map(|h| (h * 1e4).round() / 10.0).collect::<Vec<_>>(),
+        bowl_vertices = count,
+        radius_mm = radius * 1e3,
+        median_radius_mm = radii[radii.len() / 2] * 1e3,
+        "concha"
+    );
     Ok((center, radius, face_h))
 }
 

@@ -88,9 +88,12 @@ fn earplug_on_one_simulated_ear() {
 }
 
 /// The vent takes its bore from the plug and nothing more. On this ear the
-/// solid has sealed pockets of "tissue" samples inside (filled); a bore made
-/// before the filling opened them to the air, and the plug lost 1126 of its
-/// 2303 mm³, the canal part with them.
+/// solid has sealed pockets inside (filled): samples of the canal's lumen
+/// more than a millimetre from the skin whose nearest skin is the rim of a
+/// crack in the simulator's surface (where the canal tube's trimmed edge
+/// misses the skin under a steep concha wall), so they count as "behind a
+/// hole", i.e. tissue. A bore made before the filling opened them to the
+/// air, and the plug lost 1126 of its 2303 mm³ (then), the canal part with them.
 #[test]
 fn the_vent_takes_only_its_bore() {
     let ear = sim_ear::sim_ear(9, Side::Left, false);

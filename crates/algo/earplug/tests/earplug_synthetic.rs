@@ -102,3 +102,30 @@ fn anatomy_and_plug_on_synthetic_ear() {
     // Weak: thin spots of ~0.15 mm remain (where is not yet analysed); this only guards regressions.
     assert!(plug.min_wall_thickness_m > 0.05e-3);
 }
+
+/// An ear model in pieces (here every triangle on its own vertices, the
+/// extreme of a surface soup) has the concha of the connected one: the bowl
+/// is grown across gaps narrower than a fold, not only along the mesh. On
+/// mesh adjacency alone the bowl was the deepest triangle's piece.
+#[test]
+fn the_concha_of_a_soup_is_the_connected_ones() {
+    let ear = common::synthetic_ear(0.3e-3);
+    let connected = detect_anatomy(&ear.mesh, None).unwrap();
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    for t in &ear.mesh.triangles {
+        let base = vertices.len() as u32;
+        vertices.extend(t.iter().map(|&i| ear.mesh.vertices[i as usize]));
+        triangles.push([base, base + 1, base + 2]);
+    }
+    let soup = f2e_geom::TriangleMesh::new(vertices, triangles);
+    let pieces = detect_anatomy(&soup, None).unwrap();
+    eprintln!("connected {connected:?}\nsoup {pieces:?}");
+    assert!(
+        (pieces.concha_radius_m - connected.concha_radius_m).abs() < 0.3e-3,
+        "concha radius {} on the soup vs {} connected",
+        pieces.concha_radius_m,
+        connected.concha_radius_m
+    );
+    assert!((pieces.concha_center - connected.concha_center).norm() < 0.5e-3);
+}
