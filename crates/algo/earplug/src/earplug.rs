@@ -8,9 +8,9 @@
 //! the scan saw). A pull tab is added and a vent/sound bore subtracted:
 //!
 //! `plug = max(-(d_skin + fit), min(max(face, min(concha, canal)), tab))`,
-//! the component holding the deepest interior sample (sealed voids
-//! filled), then `max(plug, -vent)`, marching cubes, a morphological opening
-//! (fins and feather edges thinner than a ball go), and the mesh checks.
+//! its largest 6-connected component (sealed voids filled), then
+//! `max(plug, -vent)`, marching cubes, a morphological opening (fins and
+//! feather edges thinner than a ball go), and the mesh checks.
 //!
 //! The skin distance is exact within a band and its sign is checked: small
 //! pockets of wrong sign (the closest feature's normal on a soup of surface
