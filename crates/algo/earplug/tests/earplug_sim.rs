@@ -173,16 +173,16 @@ fn anatomy_survives_a_tilted_offset_hint() {
 
 /// All 24 ears, raw simulated surfaces (a soup of trimmed pieces, not
 /// filtered by `plug_surface` here; `cargo run --release -p f2e_earplug
-/// --example earplug_dataset` prints all 24). Known failures: S08 L, S08 R,
-/// S09 L, S09 R (the test stops at the first, on the contact fit's p99). On
-/// these four the concha wall rises so steeply over the canal that the
-/// simulator's skin stays as a lid of no thickness over part of the canal's
-/// air (see [`sim_ear::SimEar::in_tissue`]): the contact fit's p99 there is
-/// 0.069-0.084 mm (at most 0.014 on the other 20), and on S08 L and S09 L
-/// the plug keeps only 1.2 and 0.5 mm of canal. Penetration beyond the
-/// allowance is at most 0.041 mm on all 24 (until the eleventh session the
-/// side test called the air under the lid tissue, and S08 R and S09 R
-/// seemed to pass 1.2-1.3 mm through the skin).
+/// --example earplug_dataset` prints all 24). Known failures (2026-12-21):
+/// S08 L, S08 R, S09 L, S09 R, on penetration (0.087, 0.124, 0.100,
+/// 0.062 mm beyond the allowance; at most 0.048 mm on the other 20). On
+/// these four the concha wall rises so steeply over the canal that it runs
+/// nearly along the canal tube, and the simulator's trimmed skin and tube
+/// leave a crack between them there (two open edges 0.65 mm apart on S09
+/// L): the plug follows the skin into it. The contact fit is within
+/// 0.100 mm on all 24 (99th percentile 0.040-0.051 mm; 0.006-0.014 before
+/// the concha bowl was grown across the soup's seams, when these plugs had
+/// half the concha the pipeline gives).
 #[test]
 #[ignore = "all 24 ears: about 2 minutes in release on 2 cores; run with --ignored"]
 fn earplug_on_all_simulated_ears() {
