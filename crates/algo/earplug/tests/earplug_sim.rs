@@ -180,9 +180,10 @@ fn anatomy_survives_a_tilted_offset_hint() {
 /// nearly along the canal tube, and the simulator's trimmed skin and tube
 /// leave a crack between them there (two open edges 0.65 mm apart on S09
 /// L): the plug follows the skin into it. The contact fit is within
-/// 0.100 mm on all 24 (99th percentile 0.040-0.051 mm; 0.006-0.014 before
-/// the concha bowl was grown across the soup's seams, when these plugs had
-/// half the concha the pipeline gives).
+/// 0.100 mm on all 24, but its 99th percentile, 0.040-0.051 mm, is over
+/// [`run_case`]'s 0.05 mm on S04 L and S11 R too (0.006-0.014 mm before the
+/// concha bowl was grown across the soup's seams, when these plugs had half
+/// the concha the pipeline gives; the larger bowl has more grazing contact).
 #[test]
 #[ignore = "all 24 ears: about 2 minutes in release on 2 cores; run with --ignored"]
 fn earplug_on_all_simulated_ears() {
