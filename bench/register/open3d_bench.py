@@ -90,6 +90,17 @@ def main():
         rd, rm = err(icp.transformation, truth)
         o3d_rows.append({"fpfh_s": times[0], "ransac_s": times[1], "icp_s": times[2], "icp_info_s": times[3],
                          "global_rot_deg": gd, "global_trans_mm": gm, "rot_deg": rd, "trans_mm": rm})
+    # Rounds: run.sh alternates ours (`register_eval time`) and this script;
+    # each side keeps, per pair and stage, its fastest time over the rounds.
+    saved = d / "open3d.json"
+    rounds = 1
+    if saved.exists():
+        before = json.loads(saved.read_text())
+        rounds = before["rounds"] + 1
+        for row, old in zip(o3d_rows, before["rows"]):
+            for key in ("fpfh_s", "ransac_s", "icp_s", "icp_info_s"):
+                row[key] = min(row[key], old[key])
+    saved.write_text(json.dumps({"rounds": rounds, "rows": o3d_rows}))
     ours_rows = [q["ours"] for q in ours["pairs"]]
     n = len(ours_rows)
 
@@ -97,7 +108,8 @@ def main():
         return sum(1 for r in rows if r["rot_deg"] < 1.0 and r["trans_mm"] < 2.0) / max(n, 1)
 
     print(f"{n} pairs, {len(cache)} clouds, ~{np.mean([len(c.points) for c in cache.values()]):.0f} points each, "
-          f"our threads: {p['threads']}, open3d {o3d.__version__}, fastest of {p.get('repeat', 1)} run(s) per stage")
+          f"our threads: {p['threads']}, open3d {o3d.__version__}, fastest of {p.get('repeat', 1)} run(s) per stage "
+          f"in each of {rounds} round(s) per side, alternating")
     print("| stage | ours ms/pair | Open3D ms/pair | speed-up |")
     print("| --- | --- | --- | --- |")
     for key, name in [("fpfh_s", "FPFH (2 clouds)"), ("ransac_s", "matching + RANSAC"), ("icp_s", "ICP point-to-plane")]:

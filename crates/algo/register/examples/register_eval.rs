@@ -9,7 +9,9 @@
 //! success rate, median and 99th-percentile errors. `export` writes the
 //! clouds of one recording (`cloud_{k}.xyzn`), the pairs with their true
 //! `target_from_source` and our per-stage timings (`ours.json`) for
-//! `bench/register/open3d_bench.py`, which runs Open3D on the same clouds.
+//! `bench/register/open3d_bench.py`, which runs Open3D on the same clouds;
+//! `time DIR [--repeat N]` times them again, keeping the faster of each
+//! stage (`bench/register/run.sh` alternates rounds of both sides).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use f2e_geom::{PointCloud, Se3};
@@ -206,6 +208,77 @@ fn bench_params() -> (FpfhConfig, RansacConfig, IcpConfig) {
     (fpfh, ransac, icp)
 }
 
+/// The three stages of one pair, timed exactly like the Open3D side: FPFH
+/// of both clouds, RANSAC (seeded by the source frame), ICP; each stage's
+/// time is the fastest of `repeat` runs (the results are identical: every
+/// stage is deterministic), which keeps other processes on a shared
+/// machine out of the numbers. Each stage builds the indices it needs, as
+/// Open3D's do: FPFH its neighbourhood search, RANSAC the target index of
+/// its final evaluation, ICP its correspondence search.
+fn time_pair(
+    src: &PointCloud,
+    tgt: &PointCloud,
+    seed: u64,
+    repeat: usize,
+) -> ([f64; 3], GlobalResult, icp::IcpResult) {
+    let (fpfh_cfg, ransac_cfg, icp_cfg) = bench_params();
+    let ransac_cfg = RansacConfig { seed, ..ransac_cfg };
+    let mut times = [f64::INFINITY; 3];
+    let mut run = None;
+    for _ in 0..repeat.max(1) {
+        let t0 = Instant::now();
+        let fs = compute_fpfh(src, &fpfh_cfg).unwrap();
+        let ft = compute_fpfh(tgt, &fpfh_cfg).unwrap();
+        let t1 = Instant::now();
+        let g = ransac_fpfh(src, &fs, tgt, &ft, &ransac_cfg).unwrap();
+        let t2 = Instant::now();
+        let icp = icp_point_to_plane(src, tgt, &g.target_from_source, &icp_cfg).unwrap();
+        let t3 = Instant::now();
+        for (best, t) in times.iter_mut().zip([t1 - t0, t2 - t1, t3 - t2]) {
+            *best = best.min(t.as_secs_f64());
+        }
+        run = Some((g, icp));
+    }
+    let (g, icp) = run.unwrap();
+    (times, g, icp)
+}
+
+/// Times the pairs of an `export` DIR again (`time DIR [--repeat N]`) and
+/// keeps, per pair and stage, the faster of this round and those before in
+/// `ours.json`: `bench/register/run.sh` alternates rounds of ours and
+/// Open3D's, so a slow spell of the machine does not fall on one side only.
+fn time_again(args: &[String]) {
+    let dir = std::path::PathBuf::from(args.get(1).expect("time DIR"));
+    let repeat: usize = arg(args, "--repeat", 1usize).max(1);
+    let path = dir.join("ours.json");
+    let mut ours: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut cache = std::collections::HashMap::new();
+    for pair in ours["pairs"].as_array_mut().unwrap() {
+        let (s, t) = (
+            pair["source"].as_u64().unwrap() as usize,
+            pair["target"].as_u64().unwrap() as usize,
+        );
+        for k in [s, t] {
+            cache
+                .entry(k)
+                .or_insert_with(|| read_xyzn(&dir.join(format!("cloud_{k}.xyzn"))));
+        }
+        let (times, g, _) = time_pair(&cache[&s], &cache[&t], s as u64, repeat);
+        // Same clouds, same seed: the same result as the export's.
+        assert_eq!(
+            pair["ours"]["ransac_iterations"].as_u64(),
+            Some(g.iterations as u64)
+        );
+        for (key, t) in ["fpfh_s", "ransac_s", "icp_s"].iter().zip(times) {
+            let old = pair["ours"][*key].as_f64().unwrap_or(f64::INFINITY);
+            pair["ours"][*key] = serde_json::json!(old.min(t));
+        }
+    }
+    std::fs::write(&path, serde_json::to_string_pretty(&ours).unwrap()).unwrap();
+    eprintln!("re-timed {} pairs in {}", cache.len(), dir.display());
+}
+
 fn export(args: &[String]) {
     let dir = std::path::PathBuf::from(args.get(1).expect("export DIR"));
     std::fs::create_dir_all(&dir).unwrap();
@@ -221,8 +294,8 @@ fn export(args: &[String]) {
     };
     sim.frames = frames;
     apply_noise_override(args, &mut sim);
-    let (clouds, poses) = clouds(&sim);
-    for (k, c) in clouds.iter().enumerate() {
+    let (simulated, poses) = clouds(&sim);
+    for (k, c) in simulated.iter().enumerate() {
         let mut f = std::io::BufWriter::new(
             std::fs::File::create(dir.join(format!("cloud_{k}.xyzn"))).unwrap(),
         );
@@ -236,40 +309,18 @@ fn export(args: &[String]) {
             .unwrap();
         }
     }
+    // Timed on the clouds as written (nanometre-rounded), the very input
+    // Open3D and `time` read.
+    let clouds: Vec<PointCloud> = (0..simulated.len())
+        .map(|k| read_xyzn(&dir.join(format!("cloud_{k}.xyzn"))))
+        .collect();
     let (fpfh_cfg, ransac_cfg, icp_cfg) = bench_params();
     let mut pairs = Vec::new();
     for s in 0..clouds.len().saturating_sub(gap) {
         let t = s + gap;
         let truth = poses[t].inverse() * poses[s];
         let (src, tgt) = (&clouds[s], &clouds[t]);
-        // Timed exactly like the Open3D side: FPFH of both clouds, RANSAC,
-        // ICP; with `--repeat N` each stage's time is the fastest of N runs
-        // (the results are identical: every stage is deterministic), which
-        // keeps other processes on a shared machine out of the numbers.
-        let ransac_cfg = RansacConfig {
-            seed: s as u64,
-            ..ransac_cfg.clone()
-        };
-        let mut times = [f64::INFINITY; 3];
-        let mut run = None;
-        for _ in 0..repeat {
-            // Each stage builds the indices it needs, as Open3D's do: FPFH
-            // its neighbourhood search, RANSAC the target index of its final
-            // evaluation, ICP its correspondence search.
-            let t0 = Instant::now();
-            let fs = compute_fpfh(src, &fpfh_cfg).unwrap();
-            let ft = compute_fpfh(tgt, &fpfh_cfg).unwrap();
-            let t1 = Instant::now();
-            let g = ransac_fpfh(src, &fs, tgt, &ft, &ransac_cfg).unwrap();
-            let t2 = Instant::now();
-            let icp = icp_point_to_plane(src, tgt, &g.target_from_source, &icp_cfg).unwrap();
-            let t3 = Instant::now();
-            for (best, t) in times.iter_mut().zip([t1 - t0, t2 - t1, t3 - t2]) {
-                *best = best.min(t.as_secs_f64());
-            }
-            run = Some((g, icp));
-        }
-        let (g, icp) = run.unwrap();
+        let (times, g, icp) = time_pair(src, tgt, s as u64, repeat);
         let [fpfh_s, ransac_s, icp_s] = times;
         let (gd, gm) = error(&g.target_from_source, &truth);
         let (d, m) = error(&icp.target_from_source, &truth);
@@ -528,8 +579,9 @@ fn main() {
         Some("export") => export(&args),
         Some("diag") => diag(&args),
         Some("icp") => icp_only(&args),
+        Some("time") => time_again(&args),
         _ => eprintln!(
-            "usage: register_eval eval [--seeds 0,1,2] [--frames 40] | export DIR [--seed 0] [--gap 3] [--capture robot|hand] [--repeat 1]"
+            "usage: register_eval eval [--seeds 0,1,2] [--frames 40] | export DIR [--seed 0] [--gap 3] [--capture robot|hand] [--repeat 1] | time DIR [--repeat 1] | icp DIR [--repeat 5]"
         ),
     }
 }

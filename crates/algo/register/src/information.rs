@@ -25,19 +25,139 @@ pub fn point_to_plane_jacobian(p_aligned: &Vec3, n: &Vec3) -> Vec6 {
     Vec6::new(n.x, n.y, n.z, c.x, c.y, c.z)
 }
 
-/// `Σ JᵀJ` over pairs `(p', n)` (see the module docs).
-pub fn information_from_pairs(pairs: &[(Vec3, Vec3)]) -> Mat6 {
+/// `Σ JᵀJ` of point-to-plane rows accumulated about a reference point `o`
+/// near the points: each pair `(p', n)` adds the row `[n; (p' − o) × n]`
+/// (its lower triangle, 21 products), and the sums of `p' − o` and
+/// `|p' − o|²`. From these, one pass gives both the information about the
+/// camera origin (the module convention) and the centred, scaled one that
+/// [`constraint_ratio`] needs, each a change of coordinates `A H Aᵀ` of the
+/// sum with no cancellation worth the name (`o` is within the cloud).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct InformationSum {
+    origin: Vec3,
+    lower: [f64; 21],
+    sum_p: Vec3,
+    sum_p_sq: f64,
+    count: usize,
+}
+
+impl InformationSum {
+    pub(crate) fn new(origin: Vec3) -> Self {
+        Self {
+            origin,
+            lower: [0.0; 21],
+            sum_p: Vec3::zeros(),
+            sum_p_sq: 0.0,
+            count: 0,
+        }
+    }
+
+    /// Adds the pair of aligned source point `p_aligned` and target normal `n`.
+    pub(crate) fn add(&mut self, p_aligned: &Vec3, n: &Vec3) {
+        let d = p_aligned - self.origin;
+        let j = point_to_plane_jacobian(&d, n);
+        let mut k = 0;
+        for a in 0..6 {
+            for b in 0..=a {
+                self.lower[k] += j[a] * j[b];
+                k += 1;
+            }
+        }
+        self.sum_p += d;
+        self.sum_p_sq += d.norm_squared();
+        self.count += 1;
+    }
+
+    /// Both sums together (same origin).
+    pub(crate) fn merge(mut self, other: &Self) -> Self {
+        for (l, o) in self.lower.iter_mut().zip(&other.lower) {
+            *l += o;
+        }
+        self.sum_p += other.sum_p;
+        self.sum_p_sq += other.sum_p_sq;
+        self.count += other.count;
+        self
+    }
+
+    pub(crate) fn count(&self) -> usize {
+        self.count
+    }
+
+    /// The sum about `o` as a symmetric matrix.
+    fn about_origin(&self) -> Mat6 {
+        let mut h = Mat6::zeros();
+        let mut k = 0;
+        for a in 0..6 {
+            for b in 0..=a {
+                h[(a, b)] = self.lower[k];
+                h[(b, a)] = self.lower[k];
+                k += 1;
+            }
+        }
+        h
+    }
+
+    /// `A H Aᵀ` for rows re-expressed as `[n; ((p' − o) × n − s × n) / r]`:
+    /// `A = [[I, 0], [−[s]× / r, I / r]]`.
+    fn moved(&self, s: &Vec3, r: f64) -> Mat6 {
+        let mut a = Mat6::identity();
+        let sx = s.cross_matrix();
+        for i in 0..3 {
+            for j in 0..3 {
+                a[(3 + i, j)] = -sx[(i, j)] / r;
+            }
+            a[(3 + i, 3 + i)] = 1.0 / r;
+        }
+        a * self.about_origin() * a.transpose()
+    }
+
+    /// `Σ JᵀJ` with the module's rows `[n; p' × n]` (about the camera origin).
+    pub(crate) fn information(&self) -> Mat6 {
+        // p' × n = (p' − o) × n − (−o) × n.
+        self.moved(&(-self.origin), 1.0)
+    }
+
+    /// [`constraint_ratio`] of the pairs added.
+    pub(crate) fn constraint_ratio(&self) -> f64 {
+        if self.count < 6 {
+            return 0.0;
+        }
+        let count = self.count as f64;
+        let mean = self.sum_p / count;
+        let radius = (self.sum_p_sq / count - mean.norm_squared())
+            .max(0.0)
+            .sqrt()
+            .max(1e-12);
+        let eig = self.moved(&mean, radius).symmetric_eigenvalues();
+        let (lo, hi) = (eig.min(), eig.max());
+        if hi > 0.0 && lo.is_finite() {
+            (lo / hi).max(0.0)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The accumulated sum of `pairs` `(p', n)` about their first point.
+pub(crate) fn sum_of_pairs(pairs: &[(Vec3, Vec3)]) -> InformationSum {
+    let origin = pairs.first().map_or(Vec3::zeros(), |(p, _)| *p);
     pairs
         .par_chunks(CHUNK)
         .map(|chunk| {
-            chunk.iter().fold(Mat6::zeros(), |acc, (p, n)| {
-                let j = point_to_plane_jacobian(p, n);
-                acc + j * j.transpose()
-            })
+            let mut sum = InformationSum::new(origin);
+            for (p, n) in chunk {
+                sum.add(p, n);
+            }
+            sum
         })
         .collect::<Vec<_>>()
-        .into_iter()
-        .fold(Mat6::zeros(), |a, b| a + b)
+        .iter()
+        .fold(InformationSum::new(origin), |a, b| a.merge(b))
+}
+
+/// `Σ JᵀJ` over pairs `(p', n)` (see the module docs).
+pub fn information_from_pairs(pairs: &[(Vec3, Vec3)]) -> Mat6 {
+    sum_of_pairs(pairs).information()
 }
 
 /// The aligned source points with a target point within
@@ -111,29 +231,7 @@ pub fn information_matrix(
 /// RMS radius, so that the ratio is unit-free: about 0 when a direction
 /// (in-plane slide, spin about the normal of a plane) is unconstrained.
 pub fn constraint_ratio(pairs: &[(Vec3, Vec3)]) -> f64 {
-    if pairs.len() < 6 {
-        return 0.0;
-    }
-    let centroid = pairs.iter().map(|(p, _)| p).sum::<Vec3>() / pairs.len() as f64;
-    let radius = (pairs
-        .iter()
-        .map(|(p, _)| (p - centroid).norm_squared())
-        .sum::<f64>()
-        / pairs.len() as f64)
-        .sqrt()
-        .max(1e-12);
-    let centred: Vec<(Vec3, Vec3)> = pairs
-        .iter()
-        .map(|(p, n)| ((p - centroid) / radius, *n))
-        .collect();
-    let h = information_from_pairs(&centred);
-    let eig = h.symmetric_eigenvalues();
-    let (lo, hi) = (eig.min(), eig.max());
-    if hi > 0.0 && lo.is_finite() {
-        (lo / hi).max(0.0)
-    } else {
-        0.0
-    }
+    sum_of_pairs(pairs).constraint_ratio()
 }
 
 #[cfg(test)]
@@ -156,6 +254,47 @@ mod tests {
         let j = point_to_plane_jacobian(&t_hat.transform_point(&p), &n);
         let analytic = DMatrix::from_row_slice(1, 6, j.as_slice());
         assert_jacobian_numeric(f, &DVector::zeros(6), &analytic, 1e-7);
+    }
+
+    /// The one-pass sums against the definitions computed directly: `Σ JᵀJ`
+    /// with the rows `[n; p' × n]`, and the rows re-expressed about the
+    /// centroid with the RMS radius.
+    #[test]
+    fn one_pass_sums_match_the_definitions() {
+        let mut next = f2e_geom::testing::lcg(5);
+        let pairs: Vec<(Vec3, Vec3)> = (0..2000)
+            .map(|_| {
+                let p = Vec3::new(next() * 0.06 - 0.03, next() * 0.05, 0.22 + next() * 0.03);
+                let n = Vec3::new(next() - 0.5, next() - 0.5, -1.0).normalize();
+                (p, n)
+            })
+            .collect();
+        let outer = |rows: &mut dyn Iterator<Item = Vec6>| {
+            rows.fold(Mat6::zeros(), |acc, j| acc + j * j.transpose())
+        };
+        let direct = outer(&mut pairs.iter().map(|(p, n)| point_to_plane_jacobian(p, n)));
+        let ours = information_from_pairs(&pairs);
+        assert!(
+            (ours - direct).norm() <= 1e-12 * direct.norm(),
+            "{ours} vs {direct}"
+        );
+        let c = pairs.iter().map(|(p, _)| p).sum::<Vec3>() / pairs.len() as f64;
+        let r = (pairs
+            .iter()
+            .map(|(p, _)| (p - c).norm_squared())
+            .sum::<f64>()
+            / pairs.len() as f64)
+            .sqrt();
+        let centred = outer(
+            &mut pairs
+                .iter()
+                .map(|(p, n)| point_to_plane_jacobian(&((p - c) / r), n)),
+        );
+        let eig = centred.symmetric_eigenvalues();
+        let want = eig.min() / eig.max();
+        let got = constraint_ratio(&pairs);
+        assert!((got - want).abs() <= 1e-9 * want, "{got} vs {want}");
+        assert!(want > 1e-3);
     }
 
     #[test]

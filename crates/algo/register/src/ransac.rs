@@ -10,7 +10,7 @@
 
 use crate::error::RegisterError;
 use crate::fpfh::Fpfh;
-use crate::information::{constraint_ratio, information_from_pairs, inlier_pairs};
+use crate::information::{inlier_pairs, sum_of_pairs};
 use crate::kabsch::kabsch;
 use crate::matching::{Correspondence, match_features};
 use f2e_geom::{DenseGrid, KdTree, Mat6, NearestNeighbors, PointCloud, Se3, Vec3};
@@ -445,7 +445,8 @@ fn evaluate(
     let d = config.max_correspondence_distance_m;
     let (pairs, sum_sq) = inlier_pairs(source, target, target_index, &target_from_source, d);
     let n = pairs.len();
-    let degenerate = constraint_ratio(&pairs) < config.min_constraint_ratio;
+    let information = sum_of_pairs(&pairs);
+    let degenerate = information.constraint_ratio() < config.min_constraint_ratio;
     GlobalResult {
         target_from_source,
         success: n > 0 && !degenerate,
@@ -460,7 +461,7 @@ fn evaluate(
         num_correspondences,
         num_correspondence_inliers,
         iterations,
-        information: information_from_pairs(&pairs),
+        information: information.information(),
     }
 }
 

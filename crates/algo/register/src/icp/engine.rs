@@ -3,7 +3,7 @@
 
 use super::config::{IcpConfig, IcpResult};
 use crate::error::RegisterError;
-use crate::information::{CHUNK, constraint_ratio, information_from_pairs};
+use crate::information::{CHUNK, InformationSum};
 use f2e_geom::{DenseGrid, Mat3, Mat6, NearestNeighbors, Neighbor, PointCloud, Se3, Vec3, Vec6};
 use rayon::prelude::*;
 
@@ -121,6 +121,17 @@ impl<'a, N: NearestNeighbors> Search<'a, N> {
                 .filter(|n| n.distance_sq <= max_sq),
         }
     }
+
+    /// [`Self::nearest_within_sq`] and a lower bound on the squared
+    /// distance to every other target point (the grid's
+    /// [`DenseGrid::nearest_two_within_sq`]); the caller's index gives no
+    /// bound (0), so its searches are never skipped.
+    fn nearest_two_within_sq(&self, query: &Vec3, max_sq: f64) -> (Option<Neighbor>, f64) {
+        match self {
+            Self::Grid(grid) => grid.nearest_two_within_sq(query, max_sq),
+            Self::Index(_) => (self.nearest_within_sq(query, max_sq), 0.0),
+        }
+    }
 }
 
 /// Relative slack on a last match's squared distance used as the search bound
@@ -129,6 +140,42 @@ const BOUND_SLACK: f64 = 1e-12;
 
 /// No match (a `matches` slot's value).
 const NO_MATCH: u32 = u32::MAX;
+
+/// What a source point's last correspondence search established, so that a
+/// later pass can tell, without searching, that its match has not changed:
+/// its match (in `matches`) was the unique nearest target point and every
+/// other target point was at least `others_m` from `at`, where the search
+/// was made (with no match: every target point was). After the point moves
+/// to `p`, the match is still the unique nearest if
+/// `|p − q_match| + |p − at| < others_m` (triangle inequality), and still
+/// none (no target point within the gate) if `others_m − |p − at| > gate`.
+/// `others_m = 0` forces a search.
+#[derive(Clone, Copy, Debug)]
+struct Searched {
+    at: Vec3,
+    others_m: f64,
+}
+
+impl Searched {
+    const UNKNOWN: Self = Self {
+        at: Vec3::new(0.0, 0.0, 0.0),
+        others_m: 0.0,
+    };
+}
+
+/// Absolute margin of the reuse tests, metres: far above the rounding of
+/// distances between points a few metres from the origin (~1e-15 m), far
+/// below any distance that matters.
+const REUSE_MARGIN_M: f64 = 1e-9;
+
+/// The searches that record a [`Searched`] bound look this far (a fraction of
+/// the gate) beyond the last match's distance, or beyond the gate for a
+/// point without one, so that the record still decides after the point
+/// moves by about half of it: 0.2 mm at a 2 mm gate, twice the motion of a
+/// typical third ICP step on TrueDepth ear clouds. Wider costs more per
+/// search than it saves (0.05-0.2 of the gate measured within 2 % of each
+/// other in instructions).
+const REUSE_REACH: f64 = 0.1;
 
 /// Checks the clouds and the guess shared by every variant.
 pub(crate) fn check_inputs(
@@ -184,6 +231,10 @@ fn run_with<N: NearestNeighbors, O: Objective>(
     // distance at the new transform bounds the new nearest distance, which
     // prunes the search; at the end, the inlier pairs.
     let mut matches = vec![NO_MATCH; source.len()];
+    // What each point's last search established, from the second pass on
+    // (the first step, from the initial guess, moves the points too far for
+    // a record to be of use).
+    let mut searched = vec![Searched::UNKNOWN; source.len()];
     // The squared distances' sum of the last search while the transform has
     // not moved since (the evaluation would repeat that very search).
     let mut current_sum_sq = None;
@@ -194,6 +245,8 @@ fn run_with<N: NearestNeighbors, O: Objective>(
             target,
             search,
             &mut matches,
+            &mut searched,
+            iterations > 1,
             &target_from_source,
             Some(objective),
             config,
@@ -237,16 +290,18 @@ fn run_with<N: NearestNeighbors, O: Objective>(
             target,
             search,
             &mut matches,
+            &mut searched,
+            true,
             &target_from_source,
             None::<&O>,
             config,
         )
         .sum_sq_m2
     });
-    let pairs = inlier_pairs(source, target, &matches, &target_from_source);
+    let information = information_of_matches(source, target, &matches, &target_from_source);
     evaluate(
         source.len(),
-        &pairs,
+        &information,
         sum_sq,
         target_from_source,
         converged,
@@ -255,24 +310,37 @@ fn run_with<N: NearestNeighbors, O: Objective>(
     )
 }
 
-/// The inlier pairs `(aligned source point, target normal)` of `matches`
-/// (the last search's, at `target_from_source`), in source order: what
-/// [`crate::information::information_matrix`] pairs at this transform.
-fn inlier_pairs(
+/// The information sums of the inlier pairs `(aligned source point, target
+/// normal)` of `matches` (the last search's, at `target_from_source`): what
+/// [`crate::information::information_matrix`] pairs at this transform, in one
+/// pass with no list of pairs (fixed chunks, summed in order).
+fn information_of_matches(
     source: &PointCloud,
     target: &PointCloud,
     matches: &[u32],
     target_from_source: &Se3,
-) -> Vec<(Vec3, Vec3)> {
+) -> InformationSum {
     let rotation = target_from_source.rotation.matrix();
     let t = target_from_source.translation;
     let normals = target.normals.as_deref().unwrap_or(&[]);
+    let centroid = source.points.iter().sum::<Vec3>() / source.len().max(1) as f64;
+    let origin = rotation * centroid + t;
     source
         .points
+        .par_chunks(CHUNK)
+        .zip(matches.par_chunks(CHUNK))
+        .map(|(points, matches)| {
+            let mut sum = InformationSum::new(origin);
+            for (p, &j) in points.iter().zip(matches) {
+                if let Some(n) = normals.get(j as usize) {
+                    sum.add(&(rotation * p + t), n);
+                }
+            }
+            sum
+        })
+        .collect::<Vec<_>>()
         .iter()
-        .zip(matches)
-        .filter_map(|(p, &j)| normals.get(j as usize).map(|n| (rotation * p + t, *n)))
-        .collect()
+        .fold(InformationSum::new(origin), |a, b| a.merge(b))
 }
 
 /// Both parts of a step are below the convergence thresholds.
@@ -287,41 +355,106 @@ fn is_small(step: &Vec6, config: &IcpConfig) -> bool {
 /// reproducible). The search of each point is bounded by the distance, at
 /// this transform, of its last match (`matches` on entry) or else of the
 /// previous point's match, which only prunes it: the match is the exact
-/// nearest (ties to the lower index) whatever the bound.
+/// nearest (ties to the lower index) whatever the bound. With `reuse`, a
+/// point whose match provably cannot have changed since its last search
+/// (see [`Searched`]) is not searched again, and each search made records
+/// what it established in `searched`.
+#[allow(clippy::too_many_arguments)]
 fn build_system<N: NearestNeighbors, O: Objective>(
     source: &PointCloud,
     target: &PointCloud,
     search: &Search<'_, N>,
     matches: &mut [u32],
+    searched: &mut [Searched],
+    reuse: bool,
     target_from_source: &Se3,
     objective: Option<&O>,
     config: &IcpConfig,
 ) -> System {
-    let max_sq = config.max_correspondence_distance_m.powi(2);
+    let gate_m = config.max_correspondence_distance_m;
+    let max_sq = gate_m * gate_m;
+    let reach_m = gate_m * REUSE_REACH;
     let rotation = target_from_source.rotation.matrix();
     let t = target_from_source.translation;
-    let bound_of = |pa: &Vec3, j: u32| {
+    let dist_sq = |pa: &Vec3, j: u32| {
         target.points.get(j as usize).map_or(f64::INFINITY, |q| {
             let (dx, dy, dz) = (q.x - pa.x, q.y - pa.y, q.z - pa.z);
-            (dx * dx + dy * dy + dz * dz) * (1.0 + BOUND_SLACK)
+            dx * dx + dy * dy + dz * dz
         })
     };
     let chunks: Vec<System> = source
         .points
         .par_chunks(CHUNK)
         .zip(matches.par_chunks_mut(CHUNK))
+        .zip(searched.par_chunks_mut(CHUNK))
         .enumerate()
-        .map(|(c, (chunk, chunk_matches))| {
+        .map(|(c, ((chunk, chunk_matches), chunk_searched))| {
             let mut system = System::zero();
             let mut previous = NO_MATCH;
             for (k, (p, slot)) in chunk.iter().zip(chunk_matches.iter_mut()).enumerate() {
                 let pa = rotation * p + t;
-                let j = if *slot == NO_MATCH { previous } else { *slot };
-                let bound_sq = bound_of(&pa, j).min(max_sq);
+                let record = if reuse {
+                    chunk_searched.get_mut(k)
+                } else {
+                    None
+                };
+                let found = match record {
+                    Some(record) => {
+                        let moved_m = (pa - record.at).norm();
+                        let last_sq = dist_sq(&pa, *slot);
+                        if *slot != NO_MATCH
+                            && last_sq.sqrt() + moved_m + REUSE_MARGIN_M < record.others_m
+                        {
+                            // Still the unique nearest, in the gate or not;
+                            // past it, it bounds every point from here.
+                            if last_sq <= max_sq {
+                                Some(Neighbor {
+                                    index: *slot as usize,
+                                    distance_sq: last_sq,
+                                })
+                            } else {
+                                *record = Searched {
+                                    at: pa,
+                                    others_m: last_sq.sqrt(),
+                                };
+                                None
+                            }
+                        } else if *slot == NO_MATCH
+                            && record.others_m - moved_m - REUSE_MARGIN_M > gate_m
+                        {
+                            None
+                        } else {
+                            // The search reaches the reuse margin beyond the
+                            // last match (or the gate, without one).
+                            let hint_m = if *slot == NO_MATCH {
+                                gate_m
+                            } else {
+                                last_sq.sqrt().min(gate_m)
+                            };
+                            let bound_sq = (hint_m + reach_m).powi(2);
+                            let (nb, others_sq) = search.nearest_two_within_sq(&pa, bound_sq);
+                            // Past the gate, the nearest bounds every point.
+                            let (nb, others_sq) = match nb {
+                                Some(nb) if nb.distance_sq > max_sq => (None, nb.distance_sq),
+                                other => (other, others_sq),
+                            };
+                            *record = Searched {
+                                at: pa,
+                                others_m: others_sq.sqrt(),
+                            };
+                            nb
+                        }
+                    }
+                    None => {
+                        let j = if *slot == NO_MATCH { previous } else { *slot };
+                        let bound_sq = (dist_sq(&pa, j) * (1.0 + BOUND_SLACK)).min(max_sq);
+                        search
+                            .nearest_within_sq(&pa, bound_sq)
+                            .filter(|nb| nb.distance_sq <= max_sq)
+                    }
+                };
                 *slot = NO_MATCH;
-                if let Some(nb) = search.nearest_within_sq(&pa, bound_sq)
-                    && nb.distance_sq <= max_sq
-                {
+                if let Some(nb) = found {
                     *slot = nb.index as u32;
                     previous = *slot;
                     system.inliers += 1;
@@ -358,18 +491,18 @@ fn solve(system: &System) -> Option<Vec6> {
 }
 
 /// Fitness, RMSE, information and conditioning at the final transform, from
-/// its inlier `pairs` and their squared distances' sum.
+/// its inlier pairs' information sums and squared distances' sum.
 fn evaluate(
     num_source: usize,
-    pairs: &[(Vec3, Vec3)],
+    information: &InformationSum,
     sum_sq: f64,
     target_from_source: Se3,
     converged: bool,
     iterations: usize,
     config: &IcpConfig,
 ) -> IcpResult {
-    let n = pairs.len();
-    let ratio = constraint_ratio(pairs);
+    let n = information.count();
+    let ratio = information.constraint_ratio();
     let degenerate = ratio < config.min_constraint_ratio;
     IcpResult {
         target_from_source,
@@ -383,7 +516,7 @@ fn evaluate(
         } else {
             0.0
         },
-        information: information_from_pairs(pairs),
+        information: information.information(),
         constraint_ratio: ratio,
     }
 }
@@ -412,6 +545,86 @@ mod tests {
         let mut cloud = PointCloud::from_points(points);
         cloud.normals = Some(normals);
         cloud
+    }
+
+    /// Passes that reuse the last search (the grid's, with its records)
+    /// find exactly the matches and sums of fresh searches (the k-d tree's,
+    /// which never skip), over a walk of small and large motions: every
+    /// skip made is one a search would have confirmed.
+    #[test]
+    fn skipped_searches_find_what_a_search_finds() {
+        let target = sheet(&Se3::identity(), 0.0008);
+        let source = sheet(
+            &Se3::exp(&Vec6::new(0.0004, 0.0, 0.0, 0.0, 0.0, 0.0)),
+            0.001,
+        );
+        let tree = KdTree::new(&target.points);
+        let objective = super::super::point_to_plane::objective_for_tests(&target);
+        let config = IcpConfig {
+            max_correspondence_distance_m: 0.002,
+            ..Default::default()
+        };
+        let grid = Search::<KdTree>::Grid(DenseGrid::new(&target.points, 0.002).expect("grid"));
+        let fresh = Search::Index(&tree);
+        let n = source.len();
+        let (mut reused, mut searched) = (vec![NO_MATCH; n], vec![Searched::UNKNOWN; n]);
+        let (mut plain, mut unused) = (vec![NO_MATCH; n], vec![Searched::UNKNOWN; n]);
+        let mut pose = Se3::identity();
+        let mut skipped = 0;
+        for step in 0..40 {
+            // Mostly micrometre steps (skips), now and then a millimetre one.
+            let s = if step % 9 == 4 {
+                1e-3
+            } else {
+                2e-6 * (1 + step % 5) as f64
+            };
+            let k = step as f64;
+            pose = Se3::exp(&Vec6::new(
+                s * k.sin(),
+                s * (1.3 * k).cos(),
+                0.5 * s,
+                30.0 * s * (0.7 * k).sin(),
+                -20.0 * s,
+                10.0 * s * k.cos(),
+            )) * pose;
+            let before = searched.clone();
+            let a = build_system(
+                &source,
+                &target,
+                &grid,
+                &mut reused,
+                &mut searched,
+                step > 0,
+                &pose,
+                Some(&objective),
+                &config,
+            );
+            let b = build_system(
+                &source,
+                &target,
+                &fresh,
+                &mut plain,
+                &mut unused,
+                step > 0,
+                &pose,
+                Some(&objective),
+                &config,
+            );
+            let differ = reused.iter().zip(&plain).filter(|(x, y)| x != y).count();
+            assert_eq!(differ, 0, "step {step}: matches that differ");
+            assert_eq!(
+                (a.inliers, a.sum_sq_m2, a.g, a.hessian()),
+                (b.inliers, b.sum_sq_m2, b.g, b.hessian()),
+                "step {step}"
+            );
+            skipped += before
+                .iter()
+                .zip(&searched)
+                .filter(|(x, y)| x.others_m > 0.0 && x.at == y.at)
+                .count();
+        }
+        // More than a third of the point-passes skip their search.
+        assert!(3 * skipped > 40 * n, "{skipped} of {}", 40 * n);
     }
 
     /// The grid and the caller's k-d tree give bit-identical results: same

@@ -155,6 +155,35 @@ impl DenseGrid {
         })
     }
 
+    /// [`Self::nearest_within_sq`], and a lower bound on the squared distance
+    /// from `query` to every *other* indexed point: the second nearest's, or
+    /// `max_sq` if there is none within it (every point is farther than
+    /// `max_sq` when there is no nearest). A point tied with the nearest
+    /// makes the bound equal to the nearest's distance. It costs more than
+    /// the nearest alone (rows are pruned by the second's distance, not the
+    /// first's); what it buys is a test, after the query moves by `δ`, that
+    /// the nearest cannot have changed: `d(new, nearest) + δ < √bound`.
+    pub fn nearest_two_within_sq(&self, query: &Vec3, max_sq: f64) -> (Option<Neighbor>, f64) {
+        let mut best = (max_sq, u32::MAX);
+        let mut second = max_sq;
+        self.for_each_candidate(query, max_sq, |i, d| {
+            if d < best.0 || (d == best.0 && i < best.1) {
+                if best.1 != u32::MAX {
+                    second = second.min(best.0);
+                }
+                best = (d, i);
+            } else if d < second {
+                second = d;
+            }
+            second
+        });
+        let nearest = (best.1 != u32::MAX).then_some(Neighbor {
+            index: best.1 as usize,
+            distance_sq: best.0,
+        });
+        (nearest, second)
+    }
+
     /// Every indexed point within squared distance `max_sq` (inclusive) of
     /// `query`, unsorted, appended to `out`.
     fn ball_sq(&self, query: &Vec3, max_sq: f64, out: &mut Vec<Neighbor>) {
@@ -381,6 +410,19 @@ mod tests {
                     let ours = grid.nearest_within_sq(&q, d * d);
                     let truth = oracle.nearest_within(&q, d);
                     assert_eq!(ours, truth, "{name}: query {q:?}, bound {d}");
+                    // The same nearest, and the bound on the others: the
+                    // second nearest's distance, or the bound if it is farther.
+                    let (two, others_sq) = grid.nearest_two_within_sq(&q, d * d);
+                    assert_eq!(two, truth, "{name}: query {q:?}, bound {d}");
+                    let mut all = Vec::new();
+                    oracle.knn(&q, 2, &mut all);
+                    let skip = usize::from(two.is_some());
+                    let second = all.get(skip).map_or(f64::INFINITY, |n| n.distance_sq);
+                    assert_eq!(
+                        others_sq,
+                        second.min(d * d),
+                        "{name}: query {q:?}, bound {d}"
+                    );
                 }
             }
         }
