@@ -275,8 +275,9 @@ fn time_again(args: &[String]) {
             pair["ours"][*key] = serde_json::json!(old.min(t));
         }
     }
+    let pairs = ours["pairs"].as_array().map_or(0, |a| a.len());
     std::fs::write(&path, serde_json::to_string_pretty(&ours).unwrap()).unwrap();
-    eprintln!("re-timed {} pairs in {}", cache.len(), dir.display());
+    eprintln!("re-timed {pairs} pairs in {}", dir.display());
 }
 
 fn export(args: &[String]) {
