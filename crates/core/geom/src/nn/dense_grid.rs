@@ -3,11 +3,13 @@
 //! point within the gate, every iteration) and the normal fit's
 //! neighbourhoods (Open3D's hybrid search, every point of every frame).
 //!
-//! Cells are at least as wide as the bound the grid is built for, so a
-//! bounded query visits at most 3 x 3 x 3 cells, usually 2 x 2 x 2, and
-//! skips rows whose box is farther than the bound (or, for the nearest one,
-//! than the best point so far). Points are stored by cell (compressed-row
-//! layout: one offset per cell), so a row of cells is one contiguous run. No
+//! Cells are at least as wide along y and z as the bound the grid is built
+//! for, so a bounded query visits at most 3 x 3 rows of cells, usually 2 x 2,
+//! and skips rows whose box is farther than the bound (or, for the nearest
+//! one, than the best point so far). Points are stored by cell
+//! (compressed-row layout: one offset per cell), so a row of cells along x
+//! is one contiguous run whatever its length: cells half as wide along x
+//! trim the run to the ball's extent at no cost in rows. No
 //! allocation per query and no tree descent: on TrueDepth ear clouds (1 mm
 //! voxels, a 2 mm gate or a 3 mm normal radius) it is several times faster
 //! than the k-d tree. Exact: every query returns what [`super::BruteForce`]
@@ -31,6 +33,11 @@ const CELL_GROWTH: f64 = 1.25;
 /// not built: the k-d tree is faster when the gate spans many points.
 const MAX_MEAN_OCCUPANCY: f64 = 24.0;
 
+/// Cells are this many times narrower along x than along y and z: a row of
+/// cells along x is one contiguous run of points whatever its cell count, so
+/// narrow x cells cut the points a query visits at no cost in rows.
+const X_SPLIT: f64 = 2.0;
+
 /// Relative slack on the bounds of the visited range and the cell-skip
 /// test (rounding of the cell coordinates).
 const SLACK: f64 = 1e-9;
@@ -39,8 +46,9 @@ const SLACK: f64 = 1e-9;
 #[derive(Debug)]
 pub struct DenseGrid {
     origin: [f64; 3],
-    cell_m: f64,
-    inv_cell: f64,
+    /// Cell edge per axis, metres: [`X_SPLIT`] times finer along x.
+    cell_m: [f64; 3],
+    inv_cell: [f64; 3],
     dims: [usize; 3],
     /// Cell `c` (x fastest) holds `points[starts[c]..starts[c + 1]]`.
     starts: Vec<u32>,
@@ -79,21 +87,22 @@ impl DenseGrid {
             return None;
         }
         let budget = CELLS_PER_POINT * count + MIN_CELL_BUDGET;
-        let mut cell_m = max_dist_m;
-        let dims = loop {
-            let dims = [0, 1, 2].map(|k| ((hi[k] - lo[k]) / cell_m) as usize + 1);
+        let mut edge_m = max_dist_m;
+        let (cell_m, dims) = loop {
+            let cell_m = [edge_m / X_SPLIT, edge_m, edge_m];
+            let dims = [0, 1, 2].map(|k| ((hi[k] - lo[k]) / cell_m[k]) as usize + 1);
             if dims
                 .iter()
                 .try_fold(1usize, |a, &d| a.checked_mul(d))
                 .is_some_and(|n| n <= budget)
             {
-                break dims;
+                break (cell_m, dims);
             }
-            cell_m *= CELL_GROWTH;
+            edge_m *= CELL_GROWTH;
         };
-        let inv_cell = 1.0 / cell_m;
+        let inv_cell = cell_m.map(|c| 1.0 / c);
         let cell_of = |p: &Vec3| {
-            let c = |k: usize| (((p[k] - lo[k]) * inv_cell) as i64).clamp(0, dims[k] as i64 - 1);
+            let c = |k: usize| (((p[k] - lo[k]) * inv_cell[k]) as i64).clamp(0, dims[k] as i64 - 1);
             (c(0) + dims[0] as i64 * (c(1) + dims[1] as i64 * c(2))) as u32
         };
         // Counting sort by cell; within a cell the original order is kept.
@@ -214,12 +223,13 @@ impl DenseGrid {
             return;
         }
         // In grid units (cell edge 1) from here on.
-        let reach = max_sq.sqrt() * (1.0 + SLACK) * self.inv_cell;
-        let u = [0, 1, 2].map(|k| (query[k] - self.origin[k]) * self.inv_cell);
+        let reach_m = max_sq.sqrt() * (1.0 + SLACK);
+        let u = [0, 1, 2].map(|k| (query[k] - self.origin[k]) * self.inv_cell[k]);
         // Cell range per axis, clamped to the grid; empty if the ball misses it.
         let mut range = [(0i64, 0i64); 3];
         for k in 0..3 {
             let top = (self.dims[k] - 1) as f64;
+            let reach = reach_m * self.inv_cell[k];
             let (a, b) = (u[k] - reach, u[k] + reach);
             if b < 0.0 || a >= top + 1.0 {
                 return;
@@ -229,7 +239,7 @@ impl DenseGrid {
             let (a, b) = (if a > 0.0 { a } else { 0.0 }, if b < top { b } else { top });
             range[k] = (a as i64, b as i64);
         }
-        let cell_sq = self.cell_m * self.cell_m;
+        let [_, cy_sq, cz_sq] = self.cell_m.map(|c| c * c);
         let gap_sq = |u: f64, c: i64| {
             // max(c − u, u − (c + 1), 0), branch-free.
             let c = c as f64;
@@ -241,10 +251,10 @@ impl DenseGrid {
         let mut bound = max_sq;
         let (nx, ny) = (self.dims[0] as i64, self.dims[1] as i64);
         for z in range[2].0..=range[2].1 {
-            let gz = gap_sq(u[2], z);
+            let gz = gap_sq(u[2], z) * cz_sq;
             for y in range[1].0..=range[1].1 {
                 // Every point of this row is at least this far from the query.
-                if (gz + gap_sq(u[1], y)) * cell_sq > bound * (1.0 + SLACK) {
+                if gz + gap_sq(u[1], y) * cy_sq > bound * (1.0 + SLACK) {
                     continue;
                 }
                 // The row's cells from x0 to x1 are one contiguous run.
@@ -264,7 +274,7 @@ impl DenseGrid {
     fn reach_all(&self, query: &Vec3) -> f64 {
         (0..3)
             .map(|k| {
-                let hi = self.origin[k] + self.dims[k] as f64 * self.cell_m;
+                let hi = self.origin[k] + self.dims[k] as f64 * self.cell_m[k];
                 let d = (query[k] - self.origin[k]).abs().max((hi - query[k]).abs());
                 d * d
             })
@@ -287,7 +297,7 @@ impl NearestNeighbors for DenseGrid {
             return;
         }
         let all = self.reach_all(query);
-        let mut r = self.cell_m;
+        let mut r = self.cell_m[1];
         loop {
             self.knn_within(query, k, r, out);
             if out.len() >= k.min(self.points.len()) || r > all {
