@@ -255,15 +255,7 @@ fn time_again(args: &[String]) {
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     let mut cache = std::collections::HashMap::new();
     for pair in ours["pairs"].as_array_mut().unwrap() {
-        let (s, t) = (
-            pair["source"].as_u64().unwrap() as usize,
-            pair["target"].as_u64().unwrap() as usize,
-        );
-        for k in [s, t] {
-            cache
-                .entry(k)
-                .or_insert_with(|| read_xyzn(&dir.join(format!("cloud_{k}.xyzn"))));
-        }
+        let (s, t) = load_pair(&dir, pair, &mut cache);
         let (times, g, _) = time_pair(&cache[&s], &cache[&t], s as u64, repeat);
         // Same clouds, same seed: the same result as the export's.
         assert_eq!(
@@ -374,6 +366,25 @@ fn export(args: &[String]) {
     );
 }
 
+/// The source and target frame numbers of an `ours.json` pair, their clouds
+/// read into `cache` (from `dir`) if not there yet.
+fn load_pair(
+    dir: &std::path::Path,
+    pair: &serde_json::Value,
+    cache: &mut std::collections::HashMap<usize, PointCloud>,
+) -> (usize, usize) {
+    let (s, t) = (
+        pair["source"].as_u64().unwrap() as usize,
+        pair["target"].as_u64().unwrap() as usize,
+    );
+    for k in [s, t] {
+        cache
+            .entry(k)
+            .or_insert_with(|| read_xyzn(&dir.join(format!("cloud_{k}.xyzn"))));
+    }
+    (s, t)
+}
+
 /// Reads a `cloud_{k}.xyzn` file `export` wrote.
 fn read_xyzn(path: &std::path::Path) -> PointCloud {
     let text = std::fs::read_to_string(path).unwrap();
@@ -421,15 +432,7 @@ fn icp_only(args: &[String]) {
     let (mut t_icp, mut t_all, mut iters, mut ok, mut n) = (0.0, 0.0, 0, 0, 0);
     let (mut rot, mut tra) = (Vec::new(), Vec::new());
     for pair in ours["pairs"].as_array().unwrap() {
-        let (s, t) = (
-            pair["source"].as_u64().unwrap() as usize,
-            pair["target"].as_u64().unwrap() as usize,
-        );
-        for k in [s, t] {
-            cache
-                .entry(k)
-                .or_insert_with(|| read_xyzn(&dir.join(format!("cloud_{k}.xyzn"))));
-        }
+        let (s, t) = load_pair(&dir, pair, &mut cache);
         let (src, tgt) = (&cache[&s], &cache[&t]);
         let guess = mat4(&pair["global_target_from_source"]);
         let truth = mat4(&pair["truth"]);
