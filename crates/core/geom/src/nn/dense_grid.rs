@@ -16,7 +16,7 @@
 //! returns, ties to the lower index. Unbounded k-NN queries work too (the
 //! searched ball grows until it holds k points) but are not what it is for.
 
-use super::{NearestNeighbors, Neighbor, cmp_neighbors, sort_neighbors};
+use super::{NearestNeighbors, Neighbor, sort_neighbors};
 use crate::types::Vec3;
 
 /// Cells at most per indexed point (plus [`MIN_CELL_BUDGET`]); a grid that
@@ -332,7 +332,9 @@ impl NearestNeighbors for DenseGrid {
         }
         self.ball_sq(query, radius_m * radius_m, out);
         if out.len() > k {
-            out.select_nth_unstable_by(k - 1, cmp_neighbors);
+            // Squared distances are never negative or NaN here, so their
+            // bits order as the numbers do: integer keys, cmp_neighbors' order.
+            out.select_nth_unstable_by_key(k - 1, |n| (n.distance_sq.to_bits(), n.index));
             out.truncate(k);
         }
     }
