@@ -25,6 +25,37 @@ pub fn point_to_plane_jacobian(p_aligned: &Vec3, n: &Vec3) -> Vec6 {
     Vec6::new(n.x, n.y, n.z, c.x, c.y, c.z)
 }
 
+/// Adds `a bᵀ` to the lower triangle of a symmetric 6x6 sum stored row by
+/// row (`lower[k]` is entry `(r, c)`, `c ≤ r`, in order): 21 products, each
+/// `a_r b_c` as the full outer product would have it.
+#[inline]
+pub(crate) fn add_lower_outer(lower: &mut [f64; 21], a: &Vec6, b: &Vec6) {
+    let mut k = 0;
+    for r in 0..6 {
+        for c in 0..=r {
+            lower[k] += a[r] * b[c];
+            k += 1;
+        }
+    }
+}
+
+/// `m` plus the symmetric matrix whose lower triangle is `lower` (the
+/// layout of [`add_lower_outer`]).
+#[inline]
+pub(crate) fn add_symmetric(mut m: Mat6, lower: &[f64; 21]) -> Mat6 {
+    let mut k = 0;
+    for r in 0..6 {
+        for c in 0..=r {
+            m[(r, c)] += lower[k];
+            if c != r {
+                m[(c, r)] += lower[k];
+            }
+            k += 1;
+        }
+    }
+    m
+}
+
 /// `Σ JᵀJ` of point-to-plane rows accumulated about a reference point `o`
 /// near the points: each pair `(p', n)` adds the row `[n; (p' − o) × n]`
 /// (its lower triangle, 21 products), and the sums of `p' − o` and
@@ -56,13 +87,7 @@ impl InformationSum {
     pub(crate) fn add(&mut self, p_aligned: &Vec3, n: &Vec3) {
         let d = p_aligned - self.origin;
         let j = point_to_plane_jacobian(&d, n);
-        let mut k = 0;
-        for a in 0..6 {
-            for b in 0..=a {
-                self.lower[k] += j[a] * j[b];
-                k += 1;
-            }
-        }
+        add_lower_outer(&mut self.lower, &j, &j);
         self.sum_p += d;
         self.sum_p_sq += d.norm_squared();
         self.count += 1;
@@ -83,20 +108,6 @@ impl InformationSum {
         self.count
     }
 
-    /// The sum about `o` as a symmetric matrix.
-    fn about_origin(&self) -> Mat6 {
-        let mut h = Mat6::zeros();
-        let mut k = 0;
-        for a in 0..6 {
-            for b in 0..=a {
-                h[(a, b)] = self.lower[k];
-                h[(b, a)] = self.lower[k];
-                k += 1;
-            }
-        }
-        h
-    }
-
     /// `A H Aᵀ` for rows re-expressed as `[n; ((p' − o) × n − s × n) / r]`:
     /// `A = [[I, 0], [−[s]× / r, I / r]]`.
     fn moved(&self, s: &Vec3, r: f64) -> Mat6 {
@@ -108,7 +119,7 @@ impl InformationSum {
             }
             a[(3 + i, 3 + i)] = 1.0 / r;
         }
-        a * self.about_origin() * a.transpose()
+        a * add_symmetric(Mat6::zeros(), &self.lower) * a.transpose()
     }
 
     /// `Σ JᵀJ` with the module's rows `[n; p' × n]` (about the camera origin).

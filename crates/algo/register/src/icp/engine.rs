@@ -3,7 +3,7 @@
 
 use super::config::{IcpConfig, IcpResult};
 use crate::error::RegisterError;
-use crate::information::{CHUNK, InformationSum};
+use crate::information::{CHUNK, InformationSum, add_lower_outer, add_symmetric};
 use f2e_geom::{DenseGrid, Mat3, Mat6, NearestNeighbors, Neighbor, PointCloud, Se3, Vec3, Vec6};
 use rayon::prelude::*;
 
@@ -35,18 +35,7 @@ impl System {
 
     /// The whole `H` (symmetric).
     fn hessian(&self) -> Mat6 {
-        let mut h = self.h;
-        let mut k = 0;
-        for a in 0..6 {
-            for b in 0..=a {
-                h[(a, b)] += self.lower[k];
-                if b != a {
-                    h[(b, a)] += self.lower[k];
-                }
-                k += 1;
-            }
-        }
-        h
+        add_symmetric(self.h, &self.lower)
     }
 
     /// Open3D's `(fitness, inlier_rmse)` of the correspondences.
@@ -72,14 +61,7 @@ impl System {
     /// (its lower triangle, each entry `(w j_a) j_b` as the full outer
     /// product would have it), `w r j` to `g`.
     pub fn add_row(&mut self, j: &Vec6, r: f64, w: f64) {
-        let wj = w * j;
-        let mut k = 0;
-        for a in 0..6 {
-            for b in 0..=a {
-                self.lower[k] += wj[a] * j[b];
-                k += 1;
-            }
-        }
+        add_lower_outer(&mut self.lower, &(w * j), j);
         self.g += (w * r) * j;
     }
 }
