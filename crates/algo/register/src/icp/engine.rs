@@ -143,6 +143,58 @@ impl Searched {
         at: Vec3::new(0.0, 0.0, 0.0),
         others_m: 0.0,
     };
+
+    /// The match of the point now at `pa` within the gate `gate_m`, given
+    /// its last match `last` (`NO_MATCH` if none) at squared distance
+    /// `last_sq` from `pa`: kept without a search when this record proves it
+    /// unchanged, else searched (a reach of [`REUSE_REACH`] beyond the last
+    /// match's distance, or the gate) and recorded.
+    fn associate<N: NearestNeighbors>(
+        &mut self,
+        search: &Search<'_, N>,
+        pa: &Vec3,
+        last: u32,
+        last_sq: f64,
+        gate_m: f64,
+    ) -> Option<Neighbor> {
+        let max_sq = gate_m * gate_m;
+        let moved_m = (pa - self.at).norm();
+        if last != NO_MATCH && last_sq.sqrt() + moved_m + REUSE_MARGIN_M < self.others_m {
+            // Still the unique nearest, in the gate or not; past it, it
+            // bounds every point from here.
+            if last_sq <= max_sq {
+                return Some(Neighbor {
+                    index: last as usize,
+                    distance_sq: last_sq,
+                });
+            }
+            *self = Self {
+                at: *pa,
+                others_m: last_sq.sqrt(),
+            };
+            return None;
+        }
+        if last == NO_MATCH && self.others_m - moved_m - REUSE_MARGIN_M > gate_m {
+            return None;
+        }
+        let hint_m = if last == NO_MATCH {
+            gate_m
+        } else {
+            last_sq.sqrt().min(gate_m)
+        };
+        let (nb, others_sq) =
+            search.nearest_two_within_sq(pa, (hint_m + gate_m * REUSE_REACH).powi(2));
+        // Past the gate, the nearest bounds every point.
+        let (nb, others_sq) = match nb {
+            Some(nb) if nb.distance_sq > max_sq => (None, nb.distance_sq),
+            other => (other, others_sq),
+        };
+        *self = Self {
+            at: *pa,
+            others_m: others_sq.sqrt(),
+        };
+        nb
+    }
 }
 
 /// Absolute margin of the reuse tests, metres: far above the rounding of
@@ -155,7 +207,7 @@ const REUSE_MARGIN_M: f64 = 1e-9;
 /// point without one, so that the record still decides after the point
 /// moves by about half of it: 0.2 mm at a 2 mm gate, twice the motion of a
 /// typical third ICP step on TrueDepth ear clouds. Wider costs more per
-/// search than it saves (0.05-0.2 of the gate measured within 2 % of each
+/// search than it saves (0.05-0.2 of the gate measured within 3 % of each
 /// other in instructions).
 const REUSE_REACH: f64 = 0.1;
 
@@ -355,7 +407,6 @@ fn build_system<N: NearestNeighbors, O: Objective>(
 ) -> System {
     let gate_m = config.max_correspondence_distance_m;
     let max_sq = gate_m * gate_m;
-    let reach_m = gate_m * REUSE_REACH;
     let rotation = target_from_source.rotation.matrix();
     let t = target_from_source.translation;
     let dist_sq = |pa: &Vec3, j: u32| {
@@ -382,50 +433,7 @@ fn build_system<N: NearestNeighbors, O: Objective>(
                 };
                 let found = match record {
                     Some(record) => {
-                        let moved_m = (pa - record.at).norm();
-                        let last_sq = dist_sq(&pa, *slot);
-                        if *slot != NO_MATCH
-                            && last_sq.sqrt() + moved_m + REUSE_MARGIN_M < record.others_m
-                        {
-                            // Still the unique nearest, in the gate or not;
-                            // past it, it bounds every point from here.
-                            if last_sq <= max_sq {
-                                Some(Neighbor {
-                                    index: *slot as usize,
-                                    distance_sq: last_sq,
-                                })
-                            } else {
-                                *record = Searched {
-                                    at: pa,
-                                    others_m: last_sq.sqrt(),
-                                };
-                                None
-                            }
-                        } else if *slot == NO_MATCH
-                            && record.others_m - moved_m - REUSE_MARGIN_M > gate_m
-                        {
-                            None
-                        } else {
-                            // The search reaches the reuse margin beyond the
-                            // last match (or the gate, without one).
-                            let hint_m = if *slot == NO_MATCH {
-                                gate_m
-                            } else {
-                                last_sq.sqrt().min(gate_m)
-                            };
-                            let bound_sq = (hint_m + reach_m).powi(2);
-                            let (nb, others_sq) = search.nearest_two_within_sq(&pa, bound_sq);
-                            // Past the gate, the nearest bounds every point.
-                            let (nb, others_sq) = match nb {
-                                Some(nb) if nb.distance_sq > max_sq => (None, nb.distance_sq),
-                                other => (other, others_sq),
-                            };
-                            *record = Searched {
-                                at: pa,
-                                others_m: others_sq.sqrt(),
-                            };
-                            nb
-                        }
+                        record.associate(search, &pa, *slot, dist_sq(&pa, *slot), gate_m)
                     }
                     None => {
                         let j = if *slot == NO_MATCH { previous } else { *slot };
