@@ -12,6 +12,7 @@ static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 mod cmd;
 mod progress;
+mod stdout;
 
 /// fit2ear: smartphone depth scans of an ear to a 3D ear model and a personalised earplug.
 #[derive(Parser, Debug)]

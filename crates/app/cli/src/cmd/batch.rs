@@ -1,6 +1,7 @@
 //! `fit2ear batch <dataset> --out DIR [--jobs N]`: every recording of a
 //! dataset, in parallel, resumable; one failure never stops the others.
 
+use crate::stdout::{out, outln};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 
@@ -168,8 +169,8 @@ pub fn run(args: BatchArgs) -> anyhow::Result<()> {
     }
     f2e_io::write_atomic(&args.out.join("summary.csv"), csv.as_bytes())?;
     f2e_io::write_atomic(&args.out.join("summary.md"), md.as_bytes())?;
-    print!("{md}");
-    println!(
+    out!("{md}");
+    outln!(
         "{ok} of {} recordings reconstructed; tables in {}",
         rows.len(),
         args.out.display()

@@ -1,5 +1,6 @@
 //! `fit2ear capture`: the capture server (`serve`) and the phone stand-in (`replay`).
 
+use crate::stdout::outln;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 
@@ -120,7 +121,7 @@ fn serve(a: ServeArgs) -> anyhow::Result<()> {
             .flat_map(|w| (0..6).map(move |j| (w[1][j] - w[0][j]).abs() / vmax[j]))
             .fold(0.0, f64::max)
             * file.trajectory.sample_rate_hz;
-        println!(
+        outln!(
             "robot sweep: {} waypoints over {} s, {how}; fastest joint at {:.0}% of its speed limit (velocity_percent {})",
             waypoints.len(),
             file.trajectory.duration_s,
@@ -128,7 +129,7 @@ fn serve(a: ServeArgs) -> anyhow::Result<()> {
             file.trajectory.velocity_percent
         );
         if peak * 100.0 > f64::from(file.trajectory.velocity_percent) {
-            println!(
+            outln!(
                 "warning: the sweep needs more than velocity_percent allows; the arm will fall behind the {} Hz schedule (lengthen duration_s)",
                 file.trajectory.sample_rate_hz
             );
@@ -147,13 +148,13 @@ fn serve(a: ServeArgs) -> anyhow::Result<()> {
         fit2ear_exe: std::env::current_exe().ok(),
     };
     f2e_capture::serve_blocking(options, |server| {
-        println!("listening: http://{}/", server.addr);
+        outln!("listening: http://{}/", server.addr);
         // Scans a crash cut off are listed before the token line, which
         // front ends (and the tests) read as "the server is ready".
         for r in &server.recovered {
-            println!("incomplete: {}", r.display());
+            outln!("incomplete: {}", r.display());
         }
-        println!("token: {}", server.token);
+        outln!("token: {}", server.token);
         use std::io::Write;
         let _ = std::io::stdout().flush();
     })?;
@@ -170,6 +171,6 @@ fn replay(a: ReplayArgs) -> anyhow::Result<()> {
     };
     let report = f2e_capture::replay_recording(&a.recording, &a.server, &a.token, &config)
         .with_context(|| format!("replaying {}", a.recording.display()))?;
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    outln!("{}", serde_json::to_string_pretty(&report)?);
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! `fit2ear config --default`: prints the default configuration as TOML.
 
+use crate::stdout::out;
 /// Arguments of `fit2ear config`.
 #[derive(clap::Args, Debug)]
 pub struct ConfigArgs {
@@ -15,6 +16,6 @@ pub struct ConfigArgs {
 /// Runs `fit2ear config`.
 pub fn run(args: ConfigArgs) -> anyhow::Result<()> {
     let config = super::reconstruct::load_config(args.check.as_deref())?;
-    print!("{}", config.to_toml_string()?);
+    out!("{}", config.to_toml_string()?);
     Ok(())
 }

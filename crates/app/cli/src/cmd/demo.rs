@@ -2,6 +2,7 @@
 //! scan of an ear with the feature card, reconstructs it end to end (trajectory,
 //! ear model, earplug) and prints how close it came to the truth.
 
+use crate::stdout::outln;
 use anyhow::Context;
 use std::path::PathBuf;
 
@@ -56,7 +57,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     )
     .context("reconstructing the demo scan")?;
     super::reconstruct::print_summary(&summary, &result);
-    println!(
+    outln!(
         "outputs: {}",
         summary
             .outputs

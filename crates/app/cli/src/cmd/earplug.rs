@@ -3,6 +3,7 @@
 //! report (volume, bounding size, canal length, minimum wall thickness, mesh
 //! checks, anatomy, effective config).
 
+use crate::stdout::outln;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -102,7 +103,7 @@ pub fn run(args: EarplugArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     write_outputs(&args.out, &plug, &config)?;
-    println!(
+    outln!(
         "earplug: volume {:.1} mm³, size {:.1} x {:.1} x {:.1} mm, canal {:.2} mm, min wall {:.2} mm, {} triangles -> {}",
         plug.volume_m3 * 1e9,
         plug.bounding_size_m.x * 1e3,

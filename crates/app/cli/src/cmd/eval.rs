@@ -1,6 +1,7 @@
 //! `fit2ear eval <recording> <result-dir>`: every metric of a reconstruction
 //! against the recording's `groundtruth/`.
 
+use crate::stdout::outln;
 use anyhow::Context;
 use std::path::PathBuf;
 
@@ -51,10 +52,10 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         anatomy.as_ref().zip(plug.as_ref()),
     );
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         for (k, v) in report.rows() {
-            println!("{k:<28} {v}");
+            outln!("{k:<28} {v}");
         }
     }
     Ok(())

@@ -1,6 +1,7 @@
 //! `fit2ear eval-surface`: Chamfer distance, accuracy and completeness of a
 //! mesh against a reference surface inside a ball around the ear.
 
+use crate::stdout::outln;
 use anyhow::{Context, bail};
 use f2e_geom::{Se3, TriangleMesh, Vec3};
 use f2e_surface::{
@@ -130,7 +131,7 @@ fn visibility_mask(
 
 fn print_metrics(m: &SurfaceMetrics, center: &Vec3, radius_mm: f64, masked: bool) {
     let mm = |v: f64| v * 1e3;
-    println!(
+    outln!(
         "ball: centre ({:.4}, {:.4}, {:.4}) m, radius {radius_mm:.1} mm; {} mesh samples, {} reference samples{}",
         center.x,
         center.y,
@@ -139,21 +140,21 @@ fn print_metrics(m: &SurfaceMetrics, center: &Vec3, radius_mm: f64, masked: bool
         m.reference_samples,
         if masked { " (visible part)" } else { "" }
     );
-    println!("chamfer       {:.4} mm", mm(m.chamfer_m));
-    println!(
+    outln!("chamfer       {:.4} mm", mm(m.chamfer_m));
+    outln!(
         "accuracy      mean {:.4} mm  p95 {:.4} mm",
         mm(m.accuracy_mean_m),
         mm(m.accuracy_p95_m)
     );
-    println!(
+    outln!(
         "completeness  mean {:.4} mm  p95 {:.4} mm",
         mm(m.completeness_mean_m),
         mm(m.completeness_p95_m)
     );
-    println!("p95 (both)    {:.4} mm", mm(m.p95_m));
-    println!("threshold   precision  completeness  F-score");
+    outln!("p95 (both)    {:.4} mm", mm(m.p95_m));
+    outln!("threshold   precision  completeness  F-score");
     for t in &m.thresholds {
-        println!(
+        outln!(
             "{:6.2} mm   {:9.4}  {:12.4}  {:7.4}",
             mm(t.threshold_m),
             t.precision,

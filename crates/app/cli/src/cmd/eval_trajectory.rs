@@ -1,6 +1,7 @@
 //! `fit2ear eval-trajectory EST.tum GT.tum`: ATE (RMSE after SE(3) Umeyama
 //! alignment, no scale) and RPE (delta 1 frame), as `evo_ape -a` and `evo_rpe`.
 
+use crate::stdout::outln;
 use anyhow::Context;
 use std::path::PathBuf;
 
@@ -35,25 +36,29 @@ pub fn run(args: EvalTrajectoryArgs) -> anyhow::Result<()> {
     let metrics = f2e_eval::evaluate_trajectory_with(&est, &gt, args.max_diff_s)
         .context("the trajectory is degenerate (collinear positions): alignment is undetermined")?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&metrics)?);
+        outln!("{}", serde_json::to_string_pretty(&metrics)?);
         return Ok(());
     }
-    println!(
+    outln!(
         "matched poses   {} of {} (reference {})",
         metrics.matched,
         est.len(),
         gt.len()
     );
-    println!(
+    outln!(
         "{:<22} {:>10} {:>10} {:>10} {:>10}",
-        "metric", "rmse", "mean", "median", "max"
+        "metric",
+        "rmse",
+        "mean",
+        "median",
+        "max"
     );
     for (name, s, scale) in [
         ("ATE (mm)", &metrics.ate_m, 1e3),
         ("RPE translation (mm)", &metrics.rpe_translation_m, 1e3),
         ("RPE rotation (deg)", &metrics.rpe_rotation_deg, 1.0),
     ] {
-        println!(
+        outln!(
             "{name:<22} {:>10.4} {:>10.4} {:>10.4} {:>10.4}",
             s.rmse * scale,
             s.mean * scale,

@@ -5,6 +5,7 @@
 //! folder: one line (or one JSON object) per recording. Exits non-zero if
 //! any recording cannot be read.
 
+use crate::stdout::{out, outln};
 use anyhow::Context;
 use f2e_io::{RecordingInfo, list_recordings, looks_like_recording, recording_info};
 use std::path::PathBuf;
@@ -28,9 +29,9 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
         let info = recording_info(&args.path)
             .with_context(|| format!("reading {}", args.path.display()))?;
         if args.json {
-            println!("{}", serde_json::to_string_pretty(&info)?);
+            outln!("{}", serde_json::to_string_pretty(&info)?);
         } else {
-            print!("{}", describe(&info));
+            out!("{}", describe(&info));
         }
         return Ok(());
     }
@@ -56,9 +57,9 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
                 }
             })
             .collect();
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        outln!("{}", serde_json::to_string_pretty(&rows)?);
     } else {
-        print!("{}", dataset_table(&results));
+        out!("{}", dataset_table(&results));
     }
     if failures > 0 {
         anyhow::bail!(

@@ -4,6 +4,7 @@
 //! `ear.ply` (metres), `ear.stl` (millimetres, for printing) and
 //! `mesh_report.json` (settings, ear region and what each step did).
 
+use crate::stdout::outln;
 use anyhow::{Context, bail};
 use f2e_geom::Se3;
 use f2e_surface::{EarModelConfig, TsdfConfig, TsdfVolume, ear_model, estimate_ear_region};
@@ -172,7 +173,7 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )
     .with_context(|| format!("writing {}", report_path.display()))?;
-    println!(
+    outln!(
         "fused {} frames ({} skipped) into {} triangles; ear model {} triangles, {:.0} mm², {} holes filled -> {}",
         volume.frames_integrated(),
         skipped,

@@ -2,6 +2,7 @@
 //! (`mould_a.stl`, `mould_b.stl` in the plug's frame, `mould.3mf` with both
 //! halves laid flat for printing, millimetres) and a JSON report.
 
+use crate::stdout::outln;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -153,7 +154,7 @@ pub fn run(args: MouldArgs) -> anyhow::Result<()> {
     let path = args.out.join("mould_report.json");
     f2e_io::write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())
         .with_context(|| format!("writing {}", path.display()))?;
-    println!(
+    outln!(
         "mould: undercut {:.2} mm² (deepest {:.2} mm), cavity {:.1} mm³ vs plug {:.1} mm³ ({:.2} %), key gap {:.2} mm, {} vents, {} core pins -> {}",
         m.undercut_area_m2 * 1e6,
         m.max_undercut_depth_m * 1e3,

@@ -1,5 +1,6 @@
 //! `fit2ear reconstruct <recording> --out DIR [--config FILE.toml] [--mould]`.
 
+use crate::stdout::outln;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 
@@ -61,25 +62,25 @@ pub fn earplug_outcome(s: &f2e_pipeline::ReconstructSummary, out: &Path) -> anyh
 
 /// The short table printed after a reconstruction.
 pub fn print_summary(s: &f2e_pipeline::ReconstructSummary, out: &Path) {
-    println!(
+    outln!(
         "reconstructed {} frames in {:.2} s -> {}",
         s.frames,
         s.total_seconds,
         out.display()
     );
     for (stage, secs) in &s.stage_seconds {
-        println!("  {stage:<12} {secs:>7.2} s");
+        outln!("  {stage:<12} {secs:>7.2} s");
     }
     if let Some(v) = s.earplug.get("volume_mm3").and_then(|v| v.as_f64()) {
-        println!("earplug: {v:.0} mm³");
+        outln!("earplug: {v:.0} mm³");
     }
     if let Some(e) = &s.eval {
-        println!("against ground truth:");
+        outln!("against ground truth:");
         for (k, v) in e.rows() {
-            println!("  {k:<28} {v}");
+            outln!("  {k:<28} {v}");
         }
     }
     for w in &s.warnings {
-        println!("warning: {w}");
+        outln!("warning: {w}");
     }
 }

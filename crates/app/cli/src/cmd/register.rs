@@ -2,6 +2,7 @@
 //! `target_from_source`, fitness, inlier RMSE, iterations and time; with
 //! `groundtruth/` present also the rotation and translation error.
 
+use crate::stdout::outln;
 use anyhow::{Context, bail};
 use f2e_geom::Se3;
 use f2e_io::{Frame, ReadOptions, read_groundtruth, read_recording};
@@ -258,31 +259,37 @@ fn groundtruth_target_from_source(
 
 fn print_report(r: &Report, json: bool) -> anyhow::Result<()> {
     if json {
-        println!("{}", serde_json::to_string_pretty(r)?);
+        outln!("{}", serde_json::to_string_pretty(r)?);
         return Ok(());
     }
-    println!(
+    outln!(
         "register frame {} -> frame {} ({})",
-        r.source, r.target, r.method
+        r.source,
+        r.target,
+        r.method
     );
-    println!("target_from_source (metres):");
+    outln!("target_from_source (metres):");
     for row in &r.target_from_source {
-        println!(
+        outln!(
             "  {:>12.8} {:>12.8} {:>12.8} {:>12.8}",
-            row[0], row[1], row[2], row[3]
+            row[0],
+            row[1],
+            row[2],
+            row[3]
         );
     }
-    println!(
+    outln!(
         "points:      {} source, {} target",
-        r.num_points_source, r.num_points_target
+        r.num_points_source,
+        r.num_points_target
     );
-    println!("fitness:     {:.4}", r.fitness);
-    println!("inlier RMSE: {:.4} mm", r.inlier_rmse_m * 1e3);
-    println!("iterations:  {}", r.iterations);
-    println!("converged:   {}", r.converged);
-    println!("time:        {:.3} s", r.time_s);
+    outln!("fitness:     {:.4}", r.fitness);
+    outln!("inlier RMSE: {:.4} mm", r.inlier_rmse_m * 1e3);
+    outln!("iterations:  {}", r.iterations);
+    outln!("converged:   {}", r.converged);
+    outln!("time:        {:.3} s", r.time_s);
     if let (Some(deg), Some(mm)) = (r.rotation_error_deg, r.translation_error_mm) {
-        println!("error:       {deg:.4} deg, {mm:.4} mm (against groundtruth/)");
+        outln!("error:       {deg:.4} deg, {mm:.4} mm (against groundtruth/)");
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! `fit2ear robot-sim`: a simulated Niryo Ned on the robot's TCP protocol.
 
+use crate::stdout::outln;
 use std::sync::Arc;
 
 /// Arguments of `fit2ear robot-sim`.
@@ -32,7 +33,7 @@ pub fn run(args: RobotSimArgs) -> anyhow::Result<()> {
         ..Default::default()
     };
     let sim = f2e_niryo::SimRobot::bind(&args.bind, Arc::new(model), config)?;
-    println!("robot-sim: {model:?} listening on {}", sim.local_addr()?);
+    outln!("robot-sim: {model:?} listening on {}", sim.local_addr()?);
     sim.serve();
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! `fit2ear simulate` and `fit2ear simulate-dataset`: simulated recordings
 //! with ground truth, one folder or the paper's 96-recording layout.
 
+use crate::stdout::outln;
 use anyhow::Context;
 use f2e_geom::Vec3;
 use f2e_io::{Capture, Side};
@@ -191,7 +192,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     })
     .with_context(|| format!("simulating into {}", args.out.display()))?;
     bar.finish_and_clear();
-    println!(
+    outln!(
         "{}: {} frames, {} IMU samples, {} joint samples, {:.1} % valid depth; {:.1} s ({:.2} frames/s rendering)",
         summary.out_dir.display(),
         summary.frames,
@@ -271,7 +272,7 @@ pub fn run_dataset(args: SimulateDatasetArgs) -> anyhow::Result<()> {
     }
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
-    println!(
+    outln!(
         "{}: {} recordings, {} frames in {:.1} s ({:.2} frames/s overall, {:.2} frames/s rendering)",
         args.out.display(),
         jobs.len(),

@@ -3,6 +3,7 @@
 //! one line per frame, stamped with the frame's own time in seconds),
 //! `calibration.json` (extrinsics, offsets, biases) and `trajectory_report.json`.
 
+use crate::stdout::outln;
 use anyhow::Context;
 use std::path::PathBuf;
 
@@ -91,7 +92,7 @@ pub fn run(args: TrajectoryArgs) -> anyhow::Result<()> {
     )
     .with_context(|| format!("writing {}", report_path.display()))?;
     let r = &result.report;
-    println!(
+    outln!(
         "{} frames, sources: vision{}{}; edges: {} consecutive, {} group, {} loop, {} failed, {} rejected; {} IMU, {} robot",
         r.frames,
         if r.used_imu { "+imu" } else { "" },
@@ -104,7 +105,7 @@ pub fn run(args: TrajectoryArgs) -> anyhow::Result<()> {
         r.edges.imu,
         r.edges.robot
     );
-    println!(
+    outln!(
         "solver: {} iterations, cost {:.4e} -> {:.4e}, converged {}; clouds {:.2} s, fusion {:.2} s",
         r.solver_iterations,
         r.solver_initial_cost,
@@ -114,9 +115,9 @@ pub fn run(args: TrajectoryArgs) -> anyhow::Result<()> {
         r.fusion_seconds
     );
     for w in &result.warnings {
-        println!("warning: {w}");
+        outln!("warning: {w}");
     }
-    println!(
+    outln!(
         "wrote {}, {}, {}",
         tum.display(),
         calib.display(),
