@@ -68,12 +68,33 @@ pub struct FusionConfig {
     /// reported in `calibration.json`), ns; it is then used as is instead of
     /// being estimated. Default: none (estimated).
     pub known_imu_time_offset_ns: Option<i64>,
+    /// Group pairs (inside a group and across its boundary), guessed from
+    /// the arm or from the registration chain over a few frames, start ICP
+    /// at its finest level, and run the whole coarse-to-fine schedule only
+    /// if that fails (loop closures, guessed across many frames of drift,
+    /// always run it). Default true: over the 32 simulated recordings of
+    /// subjects 1-4 the camera ATE moved by at most 0.008 mm (19 better, 12
+    /// worse; robot median 0.144 -> 0.145 mm, free-hand 0.188 -> 0.188 mm,
+    /// worst 0.346 -> 0.338 mm) for 5 % fewer instructions in the whole
+    /// trajectory.
+    pub close_group_guesses: bool,
     /// Refine the IMU time offset by minimising the solved full graph's cost
     /// within this range around the angular-speed correlation estimate, s
     /// (about 18 graph solves; the search may walk up to a grid step past
     /// it). 0 disables it. Default 0.08: on the smooth motion of robot scans
     /// the correlation estimate was up to 45 ms off (24 simulated ones).
     pub imu_offset_profile_range_s: f64,
+    /// Each of the profile's graph solves stops when an accepted step lowers
+    /// the cost by less than this fraction (the final solve: 1e-8). Default
+    /// 1e-6: the cost is then within about 1e-6 of its minimum, a hundredth
+    /// of what 1 ms of offset changes it by near the optimum, in about a
+    /// third fewer iterations.
+    pub imu_offset_profile_cost_tolerance: f64,
+    /// The profile halves its step down to this offset spacing, s. Default
+    /// 1.5 ms (steps of 20, 10, 5, 2.5, 1.25 ms, then the parabola's
+    /// vertex): the cost is flat to a few parts in 10⁴ within ±0.6 ms of its
+    /// minimum, below what the graph resolves.
+    pub imu_offset_profile_min_step_s: f64,
     /// Estimate the joint-log clock offset inside the graph too.
     pub refine_clock_offset: bool,
     /// A known joint-log clock offset (`t_arm = t_frame + offset`, as
@@ -123,7 +144,10 @@ impl Default for FusionConfig {
             max_imu_time_offset_s: 0.2,
             recalibrate_on_vision_graph: true,
             known_imu_time_offset_ns: None,
+            close_group_guesses: true,
             imu_offset_profile_range_s: 0.08,
+            imu_offset_profile_cost_tolerance: 1e-6,
+            imu_offset_profile_min_step_s: 1.5e-3,
             refine_clock_offset: true,
             known_joint_clock_offset_ns: None,
             calibration_step_frames: 5,
@@ -175,6 +199,16 @@ impl FusionConfig {
                 "imu_offset_profile_range_s",
                 self.imu_offset_profile_range_s,
                 true,
+            ),
+            (
+                "imu_offset_profile_cost_tolerance",
+                self.imu_offset_profile_cost_tolerance,
+                true,
+            ),
+            (
+                "imu_offset_profile_min_step_s",
+                self.imu_offset_profile_min_step_s,
+                false,
             ),
             ("gravity_mps2", self.gravity_mps2, false),
             (

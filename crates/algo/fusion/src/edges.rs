@@ -4,7 +4,9 @@
 
 use crate::config::FusionConfig;
 use f2e_geom::{Mat6, Se3};
-use f2e_register::{PreparedCloud, RegistrationConfig, register_pair};
+use f2e_register::{
+    PreparedCloud, RegistrationConfig, register_pair, register_pair_from_close_guess,
+};
 use rayon::prelude::*;
 
 /// Why an edge was added.
@@ -125,8 +127,9 @@ pub fn loop_closure_pairs(
 }
 
 /// Registers the pairs in parallel from guesses `camera_i_from_camera_j`
-/// (`None`: global registration). Failed or low-overlap pairs are dropped;
-/// the second value counts them.
+/// (`None`: global registration; a group pair's guess is taken as close
+/// when `config.close_group_guesses`). Failed or low-overlap pairs are
+/// dropped; the second value counts them.
 pub fn register_pairs(
     clouds: &[PreparedCloud],
     pairs: &[(usize, usize, EdgeKind)],
@@ -139,7 +142,12 @@ pub fn register_pairs(
         .map(
             |&(i, j, kind)| -> Result<Option<RegistrationEdge>, f2e_register::RegisterError> {
                 let g = guess(i, j);
-                let r = register_pair(&clouds[j], &clouds[i], g.as_ref(), registration)?;
+                let r = match (&g, kind) {
+                    (Some(g), EdgeKind::Group) if config.close_group_guesses => {
+                        register_pair_from_close_guess(&clouds[j], &clouds[i], g, registration)?
+                    }
+                    _ => register_pair(&clouds[j], &clouds[i], g.as_ref(), registration)?,
+                };
                 if !r.converged || r.overlap < config.min_overlap {
                     return Ok(None);
                 }

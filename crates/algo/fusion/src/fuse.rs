@@ -14,7 +14,7 @@ use crate::edges::{
     RegistrationEdge, consecutive_pairs, group_link_pairs, group_pairs, loop_closure_pairs,
     register_pairs,
 };
-use crate::graph::{GraphSetup, ImuSetup, RobotSetup, solve_graph};
+use crate::graph::{GraphSetup, ImuSetup, RobotSetup, solve_graph, solve_graph_to};
 use crate::joint_track::{JointMeasurement, JointTrack};
 use crate::result::{Calibration, FusionResult};
 use f2e_geom::{Se3, So3};
@@ -185,7 +185,8 @@ pub fn fuse(
 
 /// Minimises the solved full graph's cost over the IMU time offset (IMU clock
 /// minus frame clock, ns) within `start ± imu_offset_profile_range_s`: a grid
-/// of 9 offsets, then steps at halving spacing and a parabolic vertex. The
+/// of 9 offsets, then steps at halving spacing (down to
+/// `imu_offset_profile_min_step_s`) and a parabolic vertex. The
 /// graph is registration + IMU only; the camera-IMU rotation and gravity
 /// follow each candidate offset. Returns the best offset (None if no
 /// candidate solved) and the number of graph solves.
@@ -213,10 +214,15 @@ fn profile_imu_time_offset(
             robot: sensors.robot,
             calibration: sensors.calibration,
         };
-        let cost = solve_graph(&setup, edges, &trial_config)
-            .ok()?
-            .report
-            .final_cost;
+        let cost = solve_graph_to(
+            &setup,
+            edges,
+            &trial_config,
+            config.imu_offset_profile_cost_tolerance,
+        )
+        .ok()?
+        .report
+        .final_cost;
         cost.is_finite().then_some(cost)
     };
     let mut evaluations = 0usize;
@@ -237,7 +243,8 @@ fn profile_imu_time_offset(
             }
         }
     }
-    while step_ns > 1_000_000 {
+    let min_step_ns = (config.imu_offset_profile_min_step_s * 1e9).round() as i64;
+    while step_ns > min_step_ns {
         step_ns /= 2;
         let Some(centre) = best.as_ref().map(|b| b.0) else {
             break;

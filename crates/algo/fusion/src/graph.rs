@@ -78,6 +78,22 @@ pub fn solve_graph(
     edges: &[RegistrationEdge],
     config: &FusionConfig,
 ) -> Result<FusionResult, FusionError> {
+    solve_graph_to(
+        setup,
+        edges,
+        config,
+        LmConfig::default().relative_cost_tolerance,
+    )
+}
+
+/// [`solve_graph`] with each Levenberg-Marquardt run stopping when an
+/// accepted step lowers the cost by less than `relative_cost_tolerance`.
+pub(crate) fn solve_graph_to(
+    setup: &GraphSetup,
+    edges: &[RegistrationEdge],
+    config: &FusionConfig,
+    relative_cost_tolerance: f64,
+) -> Result<FusionResult, FusionError> {
     config.validate()?;
     let n = setup.frame_timestamps_ns.len();
     if setup.initial_world_from_camera.len() != n || n < 2 {
@@ -99,6 +115,7 @@ pub fn solve_graph(
     }
     let lm = LmConfig {
         max_iterations: config.max_iterations,
+        relative_cost_tolerance,
         ..LmConfig::default()
     };
     let mut report = levenberg_marquardt(&mut problem, &lm)?;

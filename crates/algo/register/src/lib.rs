@@ -44,5 +44,6 @@ pub use kernel::RobustKernel;
 pub use matching::match_features;
 pub use pair::{
     IcpLevel, LocalMethod, PairResult, PreparedCloud, RegistrationConfig, prepare, register_pair,
+    register_pair_from_close_guess,
 };
 pub use ransac::{CorrespondenceCheckers, GlobalResult, RansacConfig, ransac_fpfh};
