@@ -103,6 +103,45 @@ fn global_registration_finds_a_large_motion() {
     );
 }
 
+/// From a guess within the fine gate, the fine level alone lands where the
+/// whole schedule does, in fewer iterations, both ways round; from a guess
+/// far outside it the fallback still finds the truth.
+#[test]
+fn a_close_guess_needs_only_the_finest_level() {
+    let (source, target, truth) = pair();
+    let config = RegistrationConfig::default();
+    let s = prepare(source, &config).unwrap();
+    let t = prepare(target, &config).unwrap();
+    for (src, tgt, truth) in [(&s, &t, truth), (&t, &s, truth.inverse())] {
+        let off = Se3::exp(&Vec6::new(0.0008, -0.0006, 0.0005, 0.004, -0.003, 0.005)) * truth;
+        let full = register_pair(src, tgt, Some(&off), &config).unwrap();
+        let close = register_pair_from_close_guess(src, tgt, &off, &config).unwrap();
+        assert!(full.converged && close.converged && !close.used_global);
+        let (deg, mm) = pose_error(&close.target_from_source, &truth);
+        assert!(deg < 0.05 && mm < 0.1, "{deg:.4} deg {mm:.4} mm");
+        let (ddeg, dmm) = pose_error(&close.target_from_source, &full.target_from_source);
+        assert!(
+            ddeg < 0.01 && dmm < 0.02,
+            "{ddeg:.4} deg {dmm:.4} mm from the schedule's"
+        );
+        assert!(
+            close.iterations < full.iterations,
+            "{} vs {}",
+            close.iterations,
+            full.iterations
+        );
+        // 30 mm and 86 degrees off: ICP fails at every level, global
+        // registration (the last fallback) does not.
+        let far = Se3::exp(&Vec6::new(0.03, 0.0, 0.0, 0.0, 0.0, 1.5)) * truth;
+        let rescued = register_pair_from_close_guess(src, tgt, &far, &config).unwrap();
+        let (deg, mm) = pose_error(&rescued.target_from_source, &truth);
+        assert!(
+            rescued.converged && rescued.used_global && deg < 0.05 && mm < 0.1,
+            "{rescued:?}"
+        );
+    }
+}
+
 #[test]
 fn a_plane_is_not_a_converged_registration() {
     let mut pts = Vec::new();
