@@ -124,43 +124,27 @@ pub fn decode_depth(
     quantity: DepthQuantity,
     max_depth_m: f32,
 ) -> Vec<f32> {
-    // One loop per quantity and encoding, so that the per-value work is a
-    // conversion and a select (no match inside the loop).
-    let valid = move |z: f32| {
+    let convert = |v: f32| {
+        let z = match quantity {
+            DepthQuantity::DepthM => v,
+            DepthQuantity::DisparityPerM => 1.0 / v,
+        };
         if z.is_finite() && z > 0.0 && z <= max_depth_m {
             z
         } else {
             f32::NAN
         }
     };
-    match (encoding, quantity) {
-        (DepthEncoding::Float32, DepthQuantity::DepthM) => decode_f32(bytes, valid),
-        (DepthEncoding::Float32, DepthQuantity::DisparityPerM) => {
-            decode_f32(bytes, |v| valid(1.0 / v))
-        }
-        (DepthEncoding::Float16, DepthQuantity::DepthM) => {
-            decode_f16(bytes, |v| valid(f16_to_f32(v)))
-        }
-        (DepthEncoding::Float16, DepthQuantity::DisparityPerM) => {
-            decode_f16(bytes, |v| valid(1.0 / f16_to_f32(v)))
-        }
+    match encoding {
+        DepthEncoding::Float32 => bytes
+            .chunks_exact(4)
+            .map(|c| convert(f32::from_le_bytes([c[0], c[1], c[2], c[3]])))
+            .collect(),
+        DepthEncoding::Float16 => bytes
+            .chunks_exact(2)
+            .map(|c| convert(f16_to_f32(u16::from_le_bytes([c[0], c[1]]))))
+            .collect(),
     }
-}
-
-/// Little-endian f32 values of `bytes`, each through `f`.
-fn decode_f32(bytes: &[u8], f: impl Fn(f32) -> f32) -> Vec<f32> {
-    bytes
-        .chunks_exact(4)
-        .map(|c| f(f32::from_le_bytes([c[0], c[1], c[2], c[3]])))
-        .collect()
-}
-
-/// Little-endian binary16 values of `bytes`, each through `f`.
-fn decode_f16(bytes: &[u8], f: impl Fn(u16) -> f32) -> Vec<f32> {
-    bytes
-        .chunks_exact(2)
-        .map(|c| f(u16::from_le_bytes([c[0], c[1]])))
-        .collect()
 }
 
 /// IEEE 754 binary16 to f32.
