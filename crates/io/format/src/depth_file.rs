@@ -39,10 +39,7 @@ pub fn infer_depth_layout(
     hints: &MetaHints,
 ) -> Result<(DepthLayout, Option<String>), String> {
     let encoding = hints.depth_encoding.unwrap_or(DepthEncoding::Float32);
-    let bpp = match encoding {
-        DepthEncoding::Float32 => 4,
-        DepthEncoding::Float16 => 2,
-    };
+    let bpp = bytes_per_value(encoding);
     if len == 0 {
         return Err("the depth file is empty".into());
     }
@@ -124,26 +121,46 @@ pub fn decode_depth(
     quantity: DepthQuantity,
     max_depth_m: f32,
 ) -> Vec<f32> {
-    let convert = |v: f32| {
-        let z = match quantity {
-            DepthQuantity::DepthM => v,
-            DepthQuantity::DisparityPerM => 1.0 / v,
-        };
-        if z.is_finite() && z > 0.0 && z <= max_depth_m {
-            z
-        } else {
-            f32::NAN
-        }
+    // NaN fails both comparisons; so does +inf against a finite bound.
+    let max = if max_depth_m.is_finite() {
+        max_depth_m
+    } else {
+        f32::MAX
     };
+    let valid = move |z: f32| if z > 0.0 && z <= max { z } else { f32::NAN };
+    let mut out = vec![0.0f32; bytes.len() / bytes_per_value(encoding)];
+    // One loop per encoding and quantity: a load, a conversion and a select
+    // per value.
+    match (encoding, quantity) {
+        (DepthEncoding::Float32, DepthQuantity::DepthM) => {
+            for (o, c) in out.iter_mut().zip(bytes.chunks_exact(4)) {
+                *o = valid(f32::from_le_bytes([c[0], c[1], c[2], c[3]]));
+            }
+        }
+        (DepthEncoding::Float32, DepthQuantity::DisparityPerM) => {
+            for (o, c) in out.iter_mut().zip(bytes.chunks_exact(4)) {
+                *o = valid(1.0 / f32::from_le_bytes([c[0], c[1], c[2], c[3]]));
+            }
+        }
+        (DepthEncoding::Float16, DepthQuantity::DepthM) => {
+            for (o, c) in out.iter_mut().zip(bytes.chunks_exact(2)) {
+                *o = valid(f16_to_f32(u16::from_le_bytes([c[0], c[1]])));
+            }
+        }
+        (DepthEncoding::Float16, DepthQuantity::DisparityPerM) => {
+            for (o, c) in out.iter_mut().zip(bytes.chunks_exact(2)) {
+                *o = valid(1.0 / f16_to_f32(u16::from_le_bytes([c[0], c[1]])));
+            }
+        }
+    }
+    out
+}
+
+/// Bytes per value of `encoding`.
+fn bytes_per_value(encoding: DepthEncoding) -> usize {
     match encoding {
-        DepthEncoding::Float32 => bytes
-            .chunks_exact(4)
-            .map(|c| convert(f32::from_le_bytes([c[0], c[1], c[2], c[3]])))
-            .collect(),
-        DepthEncoding::Float16 => bytes
-            .chunks_exact(2)
-            .map(|c| convert(f16_to_f32(u16::from_le_bytes([c[0], c[1]]))))
-            .collect(),
+        DepthEncoding::Float32 => 4,
+        DepthEncoding::Float16 => 2,
     }
 }
 
