@@ -123,7 +123,7 @@ pub fn read_recording_with_report(
         });
     }
     let complete = complete_frames(files, &mut rec.warnings, &mut report);
-    rec.frames = read_frames(&complete, options, &hints, &mut report)?;
+    rec.frames = read_frames(&complete, options, &hints, &mut report, &mut rec.warnings)?;
     rec.imu = read_imu(
         &imu_path,
         &dir.join("imu_time.data"),
@@ -271,16 +271,39 @@ struct DecodedFrame {
     notes: Vec<String>,
 }
 
+/// Decodes every complete frame. A frame whose files are damaged (a
+/// truncated or empty depth map, unreadable intrinsics, a corrupt JPEG, as a
+/// capture app that stopped mid-write leaves them) is skipped with a warning
+/// that names the file and what is wrong, as a frame with a missing file is;
+/// if no frame decodes, the first frame's error is the error.
 fn read_frames(
     frames: &[CompleteFrame],
     options: &ReadOptions,
     hints: &MetaHints,
     report: &mut ReadReport,
+    warnings: &mut Vec<String>,
 ) -> Result<Vec<Frame>, IoError> {
-    let decoded: Vec<DecodedFrame> = frames
+    let results: Vec<Result<DecodedFrame, IoError>> = frames
         .par_iter()
         .map(|f| decode_frame(f, options, hints))
-        .collect::<Result<_, _>>()?;
+        .collect();
+    let mut decoded: Vec<DecodedFrame> = Vec::with_capacity(results.len());
+    let mut first_error = None;
+    for (f, r) in frames.iter().zip(results) {
+        match r {
+            Ok(d) => decoded.push(d),
+            Err(e) => {
+                warnings.push(format!("frame {} skipped: {e}", f.index));
+                report.skipped_frames.push(f.index);
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    if decoded.is_empty()
+        && let Some(e) = first_error
+    {
+        return Err(e);
+    }
     if let Some(first) = decoded.first() {
         report.depth_size = Some((first.depth.width, first.depth.height));
         report.image_size = Some(first.image_size);

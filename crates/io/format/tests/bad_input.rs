@@ -1,4 +1,7 @@
-//! Malformed input: a clear error naming the file and what is wrong, never a panic.
+//! Malformed input: a clear error naming the file and what is wrong, never a
+//! panic. A damaged frame is skipped with a warning that says so, as a frame
+//! with a missing file is; a recording none of whose frames decodes is an
+//! error.
 
 mod common;
 
@@ -24,17 +27,36 @@ fn expect_error(dir: &Path, needles: &[&str]) -> IoError {
     err
 }
 
+/// Reads `dir` (frames 0 and 1), expects frame `skipped` alone to be left
+/// out, with a warning naming it whose text contains every needle.
+fn expect_skipped(dir: &Path, skipped: u32, needles: &[&str]) {
+    let rec = read_recording(dir, &ReadOptions::default()).expect("the other frame reads");
+    let kept: Vec<u32> = rec.frames.iter().map(|f| f.index).collect();
+    assert_eq!(kept, vec![1 - skipped], "{:?}", rec.warnings);
+    let w = rec
+        .warnings
+        .iter()
+        .find(|w| w.starts_with(&format!("frame {skipped} skipped")))
+        .unwrap_or_else(|| panic!("no warning for frame {skipped}: {:?}", rec.warnings));
+    for n in needles {
+        assert!(w.contains(n), "warning {w:?} does not mention {n:?}");
+    }
+}
+
 #[test]
 fn truncated_empty_and_unfitting_depth_files() {
     let (_t, dir) = canonical(2);
     let p = dir.join("depth_1.data");
     let b = fs::read(&p).expect("read");
     fs::write(&p, &b[..b.len() - 3]).expect("truncate");
-    expect_error(&dir, &["depth_1.data", "truncated"]);
+    expect_skipped(&dir, 1, &["depth_1.data", "truncated"]);
     fs::write(&p, []).expect("empty");
-    expect_error(&dir, &["depth_1.data", "empty"]);
+    expect_skipped(&dir, 1, &["depth_1.data", "empty"]);
     fs::write(&p, vec![0u8; 4 * 1000]).expect("odd size");
-    expect_error(&dir, &["depth_1.data", "fit no depth resolution"]);
+    expect_skipped(&dir, 1, &["depth_1.data", "fit no depth resolution"]);
+    // With every frame damaged the recording is an error, the first frame's.
+    fs::write(dir.join("depth_0.data"), []).expect("empty");
+    expect_error(&dir, &["depth_0.data", "empty"]);
 }
 
 #[test]
@@ -52,15 +74,17 @@ fn nan_and_inf_intrinsics_and_wrong_sizes() {
         m.iter().flat_map(|v| v.to_le_bytes()).collect::<Vec<u8>>(),
     )
     .expect("write");
-    expect_error(&dir, &["intrinsic_0.data", "non-finite"]);
+    expect_skipped(&dir, 0, &["intrinsic_0.data", "non-finite"]);
     m[0] = f32::INFINITY;
     fs::write(
         &p,
         m.iter().flat_map(|v| v.to_le_bytes()).collect::<Vec<u8>>(),
     )
     .expect("write");
-    expect_error(&dir, &["intrinsic_0.data", "non-finite"]);
+    expect_skipped(&dir, 0, &["intrinsic_0.data", "non-finite"]);
     fs::write(&p, [0u8; 40]).expect("write");
+    expect_skipped(&dir, 0, &["intrinsic_0.data", "40 bytes"]);
+    fs::write(dir.join("intrinsic_1.data"), [0u8; 40]).expect("write");
     expect_error(&dir, &["intrinsic_0.data", "40 bytes"]);
 }
 
@@ -120,17 +144,20 @@ fn missing_folder_not_a_recording_and_bad_meta() {
 fn unreadable_jpegs_and_short_time_files() {
     let (_t, dir) = canonical(2);
     fs::write(dir.join("image_1.jpeg"), b"\xff\xd8 not really a jpeg").expect("write");
-    expect_error(&dir, &["image_1.jpeg", "unreadable JPEG"]);
-    let err = read_recording(
-        &dir,
-        &ReadOptions {
-            load_images: false,
-            ..Default::default()
-        },
-    )
-    .expect_err("header too");
-    assert!(err.to_string().contains("image_1.jpeg"), "{err}");
-    let (_t, dir) = canonical(2);
+    expect_skipped(&dir, 1, &["image_1.jpeg", "unreadable JPEG"]);
+    // Without decoding the images, the header is still read (for the size).
+    let header_only = ReadOptions {
+        load_images: false,
+        ..Default::default()
+    };
+    let rec = read_recording(&dir, &header_only).expect("frame 0 reads");
+    assert_eq!(rec.frames.len(), 1);
+    assert!(
+        rec.warnings.iter().any(|w| w.contains("image_1.jpeg")),
+        "{:?}",
+        rec.warnings
+    );
+    let (_t, dir) = canonical(1);
     fs::write(dir.join("time_0.data"), [1u8, 2, 3]).expect("write");
     expect_error(&dir, &["time_0.data", "3 bytes"]);
 }
