@@ -189,11 +189,20 @@ fn dataset_folder_lists_every_recording_and_reports_broken_ones() {
     let v: serde_json::Value = serde_json::from_str(&json).expect("json");
     assert_eq!(v.as_array().expect("array").len(), 2);
     assert_eq!(v[0]["capture"], "robot");
-    // A broken recording: listed with its error, non-zero exit.
-    std::fs::write(tmp.0.join("S01_R_H_F").join("intrinsic_1.data"), [0u8; 12]).expect("break");
+    // One damaged frame: skipped, the recording still listed.
+    let broken = tmp.0.join("S01_R_H_F");
+    std::fs::write(broken.join("intrinsic_1.data"), [0u8; 12]).expect("break");
+    let (ok, out, err) = fit2ear(&["info", tmp.0.to_str().expect("utf8")]);
+    assert!(ok, "{err}");
+    assert!(out.contains("S01_R_H_F"), "{out}");
+    // Every frame damaged: a broken recording, listed with its error
+    // (the first frame's), non-zero exit.
+    for n in [0, 2] {
+        std::fs::write(broken.join(format!("intrinsic_{n}.data")), [0u8; 12]).expect("break");
+    }
     let (ok, out, err) = fit2ear(&["info", tmp.0.to_str().expect("utf8")]);
     assert!(!ok);
-    assert!(out.contains("intrinsic_1.data"), "{out}");
+    assert!(out.contains("intrinsic_0.data"), "{out}");
     assert!(err.contains("1 of 2 recordings could not be read"), "{err}");
 }
 
@@ -209,7 +218,9 @@ fn bad_paths_fail_cleanly() {
     );
     let dir = tmp.0.join("x_L_H");
     write(&dir, 2, 10.0, 160, 120, false, 1);
-    std::fs::write(dir.join("depth_0.data"), [0u8; 10]).expect("break");
+    for n in [0, 1] {
+        std::fs::write(dir.join(format!("depth_{n}.data")), [0u8; 10]).expect("break");
+    }
     let (ok, _, err) = fit2ear(&["info", dir.to_str().expect("utf8")]);
     assert!(
         !ok && err.contains("depth_0.data") && !err.contains("panicked"),
