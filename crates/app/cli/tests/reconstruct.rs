@@ -110,10 +110,13 @@ fn a_broken_recording_fails_with_one_clear_line_and_writes_nothing() {
     let rec = tmp.path().join("rec");
     let rec_s = rec.to_str().unwrap();
     ok(&["simulate", "--out", rec_s, "--frames", "4", "--seed", "3"]);
-    // Truncate one depth map.
-    let depth = rec.join("depth_2.data");
-    let bytes = std::fs::read(&depth).unwrap();
-    std::fs::write(&depth, &bytes[..bytes.len() / 3]).unwrap();
+    // Truncate every depth map (one damaged frame alone would be skipped
+    // with a warning).
+    for n in 0..4 {
+        let depth = rec.join(format!("depth_{n}.data"));
+        let bytes = std::fs::read(&depth).unwrap();
+        std::fs::write(&depth, &bytes[..bytes.len() / 3]).unwrap();
+    }
     let out = tmp.path().join("out");
     let run = fit2ear(&["reconstruct", rec_s, "--out", out.to_str().unwrap()]);
     assert!(!run.status.success());
@@ -123,7 +126,7 @@ fn a_broken_recording_fails_with_one_clear_line_and_writes_nothing() {
         .filter(|l| l.to_lowercase().contains("error"))
         .collect();
     assert_eq!(lines.len(), 1, "expected one error line:\n{stderr}");
-    assert!(lines[0].contains("depth_2"), "{stderr}");
+    assert!(lines[0].contains("depth_0"), "{stderr}");
     assert!(!out.exists(), "the output folder was created");
     let leftovers: Vec<_> = std::fs::read_dir(tmp.path())
         .unwrap()
