@@ -263,11 +263,7 @@ pub fn register_pair(
     guess: Option<&Se3>,
     config: &RegistrationConfig,
 ) -> Result<PairResult, RegisterError> {
-    if source.levels.len() != config.levels.len() || target.levels.len() != config.levels.len() {
-        return Err(RegisterError::InvalidConfig(
-            "clouds were prepared with a different number of ICP levels".into(),
-        ));
-    }
+    check_levels(source, target, config)?;
     match guess {
         Some(g) => {
             let local = refine(source, target, g, 0, config)?;
@@ -302,11 +298,7 @@ pub fn register_pair_from_close_guess(
     guess: &Se3,
     config: &RegistrationConfig,
 ) -> Result<PairResult, RegisterError> {
-    if source.levels.len() != config.levels.len() || target.levels.len() != config.levels.len() {
-        return Err(RegisterError::InvalidConfig(
-            "clouds were prepared with a different number of ICP levels".into(),
-        ));
-    }
+    check_levels(source, target, config)?;
     let finest = config.levels.len().saturating_sub(1);
     let local = refine(source, target, guess, finest, config)?;
     let fine = finish(source, target, local, false, None, config);
@@ -314,6 +306,20 @@ pub fn register_pair_from_close_guess(
         return Ok(fine);
     }
     register_pair(source, target, Some(guess), config)
+}
+
+/// Both clouds were prepared with `config`'s ICP levels.
+fn check_levels(
+    source: &PreparedCloud,
+    target: &PreparedCloud,
+    config: &RegistrationConfig,
+) -> Result<(), RegisterError> {
+    if source.levels.len() != config.levels.len() || target.levels.len() != config.levels.len() {
+        return Err(RegisterError::InvalidConfig(
+            "clouds were prepared with a different number of ICP levels".into(),
+        ));
+    }
+    Ok(())
 }
 
 fn global_then_local(
