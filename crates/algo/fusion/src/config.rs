@@ -86,9 +86,11 @@ pub struct FusionConfig {
     pub imu_offset_profile_range_s: f64,
     /// Each of the profile's graph solves stops when an accepted step lowers
     /// the cost by less than this fraction (the final solve: 1e-8). Default
-    /// 1e-6: the cost is then within about 1e-6 of its minimum, a hundredth
-    /// of what 1 ms of offset changes it by near the optimum, in about a
-    /// third fewer iterations.
+    /// 1e-6, a few hundredths of what a millisecond of offset changes the
+    /// cost by near its minimum (about 1.6e-4 over 0.6 ms on S01_L_R): with
+    /// it and the 1.25 ms stop below, the profile found the same offsets to
+    /// within 0.05 ms on 32 simulated recordings, in 0.33 s instead of
+    /// 0.41-0.44 s on S01_L_H.
     pub imu_offset_profile_cost_tolerance: f64,
     /// The profile halves its step down to this offset spacing, s. Default
     /// 1.5 ms (steps of 20, 10, 5, 2.5, 1.25 ms, then the parabola's
