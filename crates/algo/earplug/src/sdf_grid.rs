@@ -305,10 +305,23 @@ impl SdfGrid {
         // Samples at or within a hair of zero (as CSG of exact distances
         // makes at sharp features) put vertices on or a hair from a grid
         // corner, where the neighbouring cubes' triangles meet in slivers
-        // that numerically cross. They move to a ten-thousandth of a voxel
-        // from zero on their own side (exact zeros outward), so no sample
-        // changes side for the callers that read the grid afterwards.
-        let hair = (1e-4 * self.voxel_size_m) as f32;
+        // that numerically cross. They move to a hair from zero on their own
+        // side (exact zeros outward), so no sample changes side for the
+        // callers that read the grid afterwards. The hair is a ten-thousandth
+        // of a voxel, or more where the grid lies far from the origin: the
+        // vertices nearest to one another (two near one corner, about a hair
+        // apart) must stay apart when written as f32 millimetres (STL, 3MF),
+        // whose spacing is 30 nm half a metre out, where a robot scan's world
+        // puts the ear; at 25 nm two such vertices became one in an STL of a
+        // plug, which then read back with two non-manifold edges.
+        let far_m = (0..3)
+            .map(|k| {
+                self.origin[k]
+                    .abs()
+                    .max((self.origin[k] + self.dims[k] as f64 * self.voxel_size_m).abs())
+            })
+            .fold(0.0f64, f64::max);
+        let hair = (1e-4 * self.voxel_size_m).max(32.0 * f64::from(f32::EPSILON) * far_m) as f32;
         for v in &mut self.values {
             if *v == 0.0 {
                 *v = hair;

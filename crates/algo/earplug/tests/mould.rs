@@ -134,3 +134,41 @@ fn core_pins_remove_the_undercut_of_a_bent_bore() {
     );
     assert_eq!(cored.cores.len(), 2);
 }
+
+/// A solid half a metre or a metre out (where a robot scan's world puts the
+/// ear) still reads back as a solid after a round trip through STL's f32
+/// millimetres: marching-cubes vertices a hair from a sample must stay apart
+/// at that precision. A sheet thinner than a hair (as CSG of distances makes
+/// at feather edges) has its two faces a couple of hairs apart.
+#[test]
+fn a_solid_far_from_the_origin_survives_an_stl_round_trip() {
+    let voxel = 0.25e-3;
+    let mut failures = Vec::new();
+    for far in [0.45, 1.0] {
+        for k in 0..16 {
+            let centre = Vec3::new(far, 0.01 + k as f64 * 0.07 * voxel, 0.3);
+            let lo = centre - Vec3::repeat(0.003);
+            // The sheet's plane holds a plane of samples.
+            let x0 = lo.x + 12.0 * voxel;
+            let mut g = SdfGrid::sample(&lo, &(centre + Vec3::repeat(0.003)), voxel, 2, |p| {
+                let ball = (p - centre).norm() - 2e-3;
+                let sheet = (p.x - x0).abs() - 1e-12;
+                ball.max(sheet)
+            })
+            .unwrap();
+            let solid = g.extract().unwrap();
+            let path = std::env::temp_dir().join(format!(
+                "f2e_far_solid_{}_{far}_{k}.stl",
+                std::process::id()
+            ));
+            f2e_io::write_stl(&path, &solid).unwrap();
+            let back = f2e_io::read_stl(&path).unwrap();
+            let _ = std::fs::remove_file(&path);
+            let report = check_mesh(&back);
+            if !report.is_solid() {
+                failures.push(format!("{far} m, offset {k}: {}", report.failures()));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
