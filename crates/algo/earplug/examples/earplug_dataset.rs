@@ -9,6 +9,8 @@
 //! # a few: --subjects 1,2 --sides L; other plugs: --vent-mm 0 (solid), --no-tab;
 //! # --no-cores: mould the vent as part of the cavity instead of with core pins;
 //! # --mould-voxel-mm 0.125: sample the mould finer (default 0.25)
+//! # --soluble-insert: moulds with the soluble insert (the halves' undercut
+//! # column then shows what it leaves)
 //! # a reconstructed ear model (e.g. from `fit2ear demo --out /tmp/demo-ep`), measured on the true surface:
 //! cargo run --release -p f2e_earplug --example earplug_dataset -- \
 //!     --ear /tmp/demo-ep/result/ear.ply --truth /tmp/demo-ep/sim01_R_R_F/groundtruth/surface.ply \
@@ -52,6 +54,8 @@ struct Args {
     cores: bool,
     /// The mould's sampling voxel, mm (default: `MouldConfig`'s).
     mould_voxel_mm: Option<f64>,
+    /// Moulds with the soluble insert.
+    soluble_insert: bool,
 }
 
 fn parse() -> Args {
@@ -67,11 +71,13 @@ fn parse() -> Args {
         pull_tab: true,
         cores: true,
         mould_voxel_mm: None,
+        soluble_insert: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
         match flag.as_str() {
             "--mould" => a.mould = true,
+            "--soluble-insert" => a.soluble_insert = true,
             "--card" => a.card = true,
             "--no-tab" => a.pull_tab = false,
             "--no-cores" => a.cores = false,
@@ -109,6 +115,8 @@ struct Worst {
     penetration_label: String,
     undercut_depth_m: f64,
     undercut_area_m2: f64,
+    halves_undercut_depth_m: f64,
+    halves_undercut_area_m2: f64,
     cavity_error: f64,
     key_error_m: f64,
     failures: usize,
@@ -127,11 +135,12 @@ fn main() {
     if let Some(v) = args.mould_voxel_mm {
         mould_config.voxel_size_m = v * 1e-3;
     }
+    mould_config.soluble_insert = args.soluble_insert;
     let mut worst = Worst::default();
     println!(
         "| ear | plug s | volume mm³ | canal mm | wall mm | contact n | fit p99 mm | fit max mm | fit max closed-form side mm | penetration mm | at |{}",
         if args.mould {
-            " mould s | undercut mm² | undercut depth mm | cavity err % | key gap mm | halves solid |"
+            " mould s | undercut mm² | undercut depth mm | halves' undercut mm² | halves' depth mm | insert mm³ | cavity err % | key gap mm | halves solid |"
         } else {
             ""
         }
@@ -139,7 +148,7 @@ fn main() {
     println!(
         "|---|---|---|---|---|---|---|---|---|---|---|{}",
         if args.mould {
-            "---|---|---|---|---|---|"
+            "---|---|---|---|---|---|---|---|---|"
         } else {
             ""
         }
@@ -251,16 +260,24 @@ fn main() {
                         let key_err =
                             (m.key_clearance_measured_m - mould_config.key_clearance_m).abs();
                         print!(
-                            " {:.1} | {:.2} | {:.3} | {:.3} | {:.3} | {} |",
+                            " {:.1} | {:.2} | {:.3} | {:.2} | {:.3} | {:.1} | {:.3} | {:.3} | {} |",
                             t0.elapsed().as_secs_f64(),
                             m.undercut_area_m2 * 1e6,
                             m.max_undercut_depth_m * 1e3,
+                            m.halves_undercut_area_m2 * 1e6,
+                            m.halves_max_undercut_depth_m * 1e3,
+                            m.insert.as_ref().map_or(0.0, |i| i.volume_m3 * 1e9),
                             m.cavity_volume_error * 100.0,
                             m.key_clearance_measured_m * 1e3,
                             m.checks_a.is_solid() && m.checks_b.is_solid()
                         );
                         worst.undercut_depth_m = worst.undercut_depth_m.max(m.max_undercut_depth_m);
                         worst.undercut_area_m2 = worst.undercut_area_m2.max(m.undercut_area_m2);
+                        worst.halves_undercut_depth_m = worst
+                            .halves_undercut_depth_m
+                            .max(m.halves_max_undercut_depth_m);
+                        worst.halves_undercut_area_m2 =
+                            worst.halves_undercut_area_m2.max(m.halves_undercut_area_m2);
                         worst.cavity_error = worst.cavity_error.max(m.cavity_volume_error);
                         worst.key_error_m = worst.key_error_m.max(key_err);
                     }
@@ -283,9 +300,11 @@ fn main() {
     );
     if args.mould {
         println!(
-            "worst mould: undercut depth {:.3} mm (target 0.2), undercut area {:.2} mm², cavity error {:.3} % (target 1), key clearance error {:.3} mm",
+            "worst mould: undercut depth {:.3} mm (target 0.2), undercut area {:.2} mm²; in the halves {:.3} mm, {:.2} mm²; cavity error {:.3} % (target 1), key clearance error {:.3} mm",
             worst.undercut_depth_m * 1e3,
             worst.undercut_area_m2 * 1e6,
+            worst.halves_undercut_depth_m * 1e3,
+            worst.halves_undercut_area_m2 * 1e6,
             worst.cavity_error * 100.0,
             worst.key_error_m * 1e3
         );

@@ -1,6 +1,7 @@
 //! The pictures under `docs/earplug/` and `docs/mould/`: an ear model with
 //! its earplug, the plug alone, the two mould halves apart, the plug in place
-//! in half A, and the print layout; rendered with `f2e_surface::render_views`.
+//! in half A, the print layout, and the soluble insert on half A; rendered
+//! with `f2e_surface::render_views`.
 //!
 //! ```sh
 //! # on the reconstructed ear of `fit2ear demo --out /tmp/demo-ep` (sim01, right ear):
@@ -31,6 +32,7 @@ const SKIN: [u8; 3] = [225, 185, 165];
 const PLUG: [u8; 3] = [70, 130, 200];
 const HALF_A: [u8; 3] = [235, 200, 90];
 const HALF_B: [u8; 3] = [150, 200, 150];
+const INSERT: [u8; 3] = [200, 80, 160];
 
 fn write_ppm(path: &Path, img: &RgbBuffer) {
     let mut bytes = format!("P6\n{} {}\n255\n", img.width, img.height).into_bytes();
@@ -170,6 +172,37 @@ fn main() {
             &top,
         ),
     );
+    // The mould with the soluble insert: the insert standing in half A's
+    // cavity (the plug left out), seen from where half B was.
+    let m3 = build_mould_with_cores(
+        &plug.mesh,
+        &cores,
+        &MouldConfig {
+            soluble_insert: true,
+            ..MouldConfig::default()
+        },
+    )
+    .unwrap();
+    if let Some(insert) = &m3.insert {
+        write_ppm(
+            &out.join("mould_insert_on_half_a.ppm"),
+            &render_views(
+                &[(&m3.half_a, HALF_A), (&insert.mesh, INSERT)],
+                420,
+                420,
+                &into_a,
+            ),
+        );
+        println!(
+            "soluble insert: {:.1} mm³ in {} pieces; the halves' undercut {:.2} mm² (deepest {:.3} mm) against {:.2} mm² ({:.3} mm) in two parts",
+            insert.volume_m3 * 1e9,
+            insert.pieces,
+            m3.halves_undercut_area_m2 * 1e6,
+            m3.halves_max_undercut_depth_m * 1e3,
+            m.halves_undercut_area_m2 * 1e6,
+            m.halves_max_undercut_depth_m * 1e3,
+        );
+    }
     println!(
         "plug {:.0} mm³; mould: draw {:?}, undercut {:.2} mm² (deepest {:.3} mm), cavity error {:.3} %, key gap {:.3} mm, {} core pins",
         plug.volume_m3 * 1e9,

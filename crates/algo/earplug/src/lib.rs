@@ -12,6 +12,7 @@
 //! | [`earplug`] | [`build_earplug`] with [`EarplugConfig`] / [`EarplugResult`]: the plug solid (fit allowance, tapered canal tip, vent, pull tab) |
 //! | [`mould`] | [`build_mould`] with [`MouldConfig`] / [`MouldResult`]: a two-part casting mould with keys, sprue and vents |
 //! | [`mould_core`] | [`MouldCore`]: straight core pins that form the vent bore in the cast |
+//! | `mould_insert` | the optional soluble insert: the mould material an undercut traps, out of both halves |
 //! | [`opening`] | [`opening::open_solid`]: morphological opening (fins and feather edges thinner than a ball go) |
 //! | [`bvh`] | [`TriangleBvh`]: closest point, pseudonormal signed distance and ray hits on a triangle mesh |
 //! | `cell_distance` | banded distance to a marching-cubes surface on its own grid (closest-triangle propagation) |
@@ -36,6 +37,7 @@ mod edge_hash;
 pub mod error;
 pub mod mould;
 pub mod mould_core;
+mod mould_insert;
 pub mod opening;
 pub mod orientation;
 pub mod primitives;
@@ -51,6 +53,6 @@ pub use bvh::TriangleBvh;
 pub use earplug::{EarplugConfig, EarplugResult, VentBore, build_earplug, plug_surface};
 pub use error::EarplugError;
 pub use f2e_geom::mesh_checks::{MeshReport, check_mesh};
-pub use mould::{MouldConfig, MouldResult, build_mould, build_mould_with_cores};
+pub use mould::{MouldConfig, MouldResult, SolubleInsert, build_mould, build_mould_with_cores};
 pub use mould_core::MouldCore;
 pub use sdf_grid::SdfGrid;

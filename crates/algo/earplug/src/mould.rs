@@ -14,13 +14,22 @@
 //!    the pouring orientation, faceplate up). A piece of one half cut off
 //!    from its main body (mould material in a pocket of the plug, closed by
 //!    the parting surface) goes to the other half, so each is one piece.
-//! 4. **Checks**: each half passes the mesh checks; the block minus the two
-//!    bare halves (no keys, sprue, vents; the block extracted on the same
-//!    grid) equals the plug volume; the pin-to-socket gap is measured on the
-//!    meshes.
+//! 4. **Soluble insert** (optional, [`MouldConfig::soluble_insert`]): the
+//!    material that undercut columns trap (between the plug's first and
+//!    last crossing) is taken out of both halves; the insert is what of the
+//!    block neither bare half nor the plug holds, so the parts tile the
+//!    block; pieces too small to print are left to the silicone.
+//! 5. **Checks**: each half (and the insert) passes the mesh checks; the
+//!    block minus the two bare halves and the insert (no keys, sprue, vents;
+//!    the block extracted on the same grid) equals the plug volume; the
+//!    pin-to-socket gap is measured on the meshes; the undercut left in the
+//!    halves is measured on their own meshes.
 //!
 //! Undercut depth is the lateral (perpendicular to the draw) distance from an
-//! undercut column to the nearest column that releases.
+//! undercut column to the nearest column that releases: on the plug's
+//! columns for the two-part split ([`MouldResult::max_undercut_depth_m`]),
+//! on the halves' for what the mould as built leaves
+//! ([`MouldResult::halves_max_undercut_depth_m`]).
 
 use f2e_geom::mesh_checks::{MeshReport, check_mesh};
 use f2e_geom::{Se3, So3, TriangleMesh, Vec3};
@@ -30,6 +39,7 @@ use crate::anatomy::orthonormal_pair;
 use crate::bvh::TriangleBvh;
 use crate::error::EarplugError;
 use crate::mould_core::{MouldCore, banded_distance_grid, fill_cores};
+use crate::mould_insert::{InsertColumns, halves_undercut, split_pieces};
 use crate::primitives::{aabb, capped_cylinder};
 use crate::sdf_grid::SdfGrid;
 use crate::timing::timed;
@@ -63,6 +73,14 @@ pub struct MouldConfig {
     pub column_spacing_m: f64,
     /// Gap between the two halves when laid flat for printing.
     pub layout_gap_m: f64,
+    /// Take the mould material that undercuts trap out of both halves as a
+    /// third part, to print in a water-soluble material (PVA, BVOH) with
+    /// half A on a two-material printer and dissolve out of the cast: the
+    /// halves then release with no undercut. Default false (two parts).
+    pub soluble_insert: bool,
+    /// Pieces of the insert smaller than this are left to the silicone (too
+    /// small to print; a 0.4 mm nozzle lays about 0.1 mm³ per millimetre), m³.
+    pub insert_min_piece_m3: f64,
 }
 
 impl Default for MouldConfig {
@@ -79,6 +97,8 @@ impl Default for MouldConfig {
             draw_candidates: 48,
             column_spacing_m: 0.3e-3,
             layout_gap_m: 5e-3,
+            soluble_insert: false,
+            insert_min_piece_m3: 0.5e-9,
         }
     }
 }
@@ -110,6 +130,11 @@ impl MouldConfig {
         if self.draw_candidates == 0 {
             return Err(EarplugError::InvalidConfig(
                 "draw_candidates must be at least 1".into(),
+            ));
+        }
+        if !(self.insert_min_piece_m3.is_finite() && self.insert_min_piece_m3 >= 0.0) {
+            return Err(EarplugError::InvalidConfig(
+                "insert_min_piece_m3 must be non-negative".into(),
             ));
         }
         if !(self.layout_gap_m.is_finite() && self.layout_gap_m >= 0.0) {
@@ -158,16 +183,51 @@ pub struct MouldResult {
     pub vent_positions: Vec<Vec3>,
     /// The core pins laid in the mould (their channels run out of the block).
     pub cores: Vec<MouldCore>,
+    /// Undercut left in the two halves, measured on their meshes (columns
+    /// along the draw in which a half has more than one interval): projected
+    /// area, m². Without the insert it is the plug's undercut as the halves
+    /// have it; with it, what the insert leaves.
+    pub halves_undercut_area_m2: f64,
+    /// Deepest undercut left in the halves, m (same measure).
+    pub halves_max_undercut_depth_m: f64,
+    /// The soluble insert (with [`MouldConfig::soluble_insert`] and an
+    /// undercut to fill), plug frame, metres.
+    pub insert: Option<SolubleInsert>,
+}
+
+/// The soluble third part of a mould (see [`MouldConfig::soluble_insert`]).
+#[derive(Clone, Debug)]
+pub struct SolubleInsert {
+    /// The insert, plug frame, metres.
+    pub mesh: TriangleMesh,
+    /// The insert as laid out for printing: each piece with the half it
+    /// touches (A where it touches both), fused to it on a two-material
+    /// printer, which also holds it in place for the cast.
+    pub print: TriangleMesh,
+    /// Its volume, m³.
+    pub volume_m3: f64,
+    /// Its separate pieces.
+    pub pieces: usize,
+    /// Of them, printed with half B (they touch B only).
+    pub pieces_with_b: usize,
+    /// Volume of the pieces too small to print
+    /// ([`MouldConfig::insert_min_piece_m3`]), left to the silicone, m³.
+    pub crumbs_m3: f64,
+    /// Volume of the pieces that touch neither half (closed in by the plug,
+    /// nothing holds them in place), left to the silicone, m³.
+    pub enclosed_m3: f64,
+    /// Its mesh checks.
+    pub checks: MeshReport,
 }
 
 /// The plug in the mould frame (draw direction = +z), with undercut data.
-struct Columns {
-    lo: [f64; 2],
-    spacing_m: f64,
-    dims: [usize; 2],
+pub(crate) struct Columns {
+    pub(crate) lo: [f64; 2],
+    pub(crate) spacing_m: f64,
+    pub(crate) dims: [usize; 2],
     /// Parting height per column (NaN outside the plug before filling).
-    height: Vec<f64>,
-    undercut: Vec<bool>,
+    pub(crate) height: Vec<f64>,
+    pub(crate) undercut: Vec<bool>,
 }
 
 /// Builds the two-part mould around `plug` (closed, outward, metres).
@@ -250,6 +310,28 @@ pub fn build_mould_with_cores(
         .map(|p| mould_from_plug.transform_point(p))
         .collect();
     let reach = (hi - lo).norm();
+    // The plug's distance, sampled once for all the fields: exact within a
+    // band (all marching cubes needs), beyond it only the side, from the
+    // sign repair (the plug is closed, so components are one-sided).
+    let band_m = PLUG_BAND_VOXELS * config.voxel_size_m;
+    let plug_sd = timed("mould: plug distance", || {
+        banded_distance_grid(&local_bvh, &lo, &hi, config.voxel_size_m, band_m)
+    })?;
+    let insert_columns = config
+        .soluble_insert
+        .then(|| {
+            timed("mould: insert columns", || {
+                InsertColumns::new(
+                    &local_bvh,
+                    &plug_sd.origin,
+                    plug_sd.dims,
+                    plug_sd.voxel_size_m,
+                    lo.z - 1e-3,
+                    hi.z + 1e-3,
+                )
+            })
+        })
+        .filter(|c| !c.is_empty());
     let fields = Fields {
         cols: &cols,
         lo,
@@ -273,29 +355,25 @@ pub fn build_mould_with_cores(
             })
             .collect(),
         reach_m: reach,
+        insert: insert_columns.as_ref(),
     };
-    // The plug's distance, sampled once for all four fields: exact within a
-    // band (all marching cubes needs), beyond it only the side, from the
-    // sign repair (the plug is closed, so components are one-sided).
-    let band_m = PLUG_BAND_VOXELS * config.voxel_size_m;
-    let plug_sd = timed("mould: plug distance", || {
-        banded_distance_grid(&local_bvh, &lo, &hi, config.voxel_size_m, band_m)
-    })?;
     let sample =
         |half: Half, bare: bool| plug_sd.map(|p, plug| fields.value(p, half, bare, plug as f64));
     // The two halves of a pair are sampled side by side, their loose pieces
     // handed over, then extracted; the pairs (with keys, sprue and vents,
     // and bare, for the cavity) are independent.
-    let pair = |bare: bool| -> Result<(TriangleMesh, TriangleMesh, usize), EarplugError> {
+    type Pair = (TriangleMesh, TriangleMesh, usize, [SdfGrid; 2]);
+    let pair = |bare: bool| -> Result<Pair, EarplugError> {
         let (mut a, mut b) = rayon::join(|| sample(Half::A, bare), || sample(Half::B, bare));
         let moved = hand_over_islands(&mut a, &mut b);
-        let (a, b) = rayon::join(|| a.extract(), || b.extract());
-        Ok((a?, b?, moved))
+        let (ma, mb) = rayon::join(|| a.extract(), || b.extract());
+        Ok((ma?, mb?, moved, [a, b]))
     };
     let (halves, bare) = timed("mould: halves", || {
         rayon::join(|| pair(false), || pair(true))
     });
-    let ((half_a_local, half_b_local, islands_moved), (bare_a, bare_b, _)) = (halves?, bare?);
+    let ((half_a_local, half_b_local, islands_moved, _), (bare_a, bare_b, _, bare_grids)) =
+        (halves?, bare?);
     if islands_moved > 0 {
         tracing::debug!(
             samples = islands_moved,
@@ -306,11 +384,47 @@ pub fn build_mould_with_cores(
     let block_mc = timed("mould: block", || {
         SdfGrid::sample(&lo, &hi, config.voxel_size_m, 2, |p| aabb(p, &lo, &hi))?.extract()
     })?;
-    // What is cast: the space the bare halves leave, minus the pins in it.
+    // The insert: its columns' spans outside the plug.
+    // The insert: what of the block neither bare half nor the plug holds
+    // (the fields' complement, so that the parts tile the block), in the
+    // pieces printed with A and with B.
+    let insert_parts = match &insert_columns {
+        Some(cols) => {
+            let [a, b] = &bare_grids;
+            let parts = timed("mould: insert", || -> Result<_, EarplugError> {
+                let grid = plug_sd.map_rows(
+                    || (),
+                    |i, p, plug, _| {
+                        aabb(p, &lo, &hi)
+                            .max(-(a.values[i] as f64))
+                            .max(-(b.values[i] as f64))
+                            .max(-(plug as f64))
+                    },
+                );
+                let mut pieces = split_pieces(&grid, a, b, config.insert_min_piece_m3);
+                let (with_a, with_b) =
+                    rayon::join(|| pieces.with_a.extract(), || pieces.with_b.extract());
+                Ok((with_a?, with_b?, pieces.crumbs_m3, pieces.enclosed_m3))
+            })?;
+            tracing::debug!(columns = cols.count(), "mould: soluble insert");
+            Some(parts).filter(|(a, b, ..)| !a.triangles.is_empty() || !b.triangles.is_empty())
+        }
+        None => None,
+    };
+    let insert_volume_m3 = insert_parts.as_ref().map_or(0.0, |(a, b, ..)| {
+        a.signed_volume_m3() + b.signed_volume_m3()
+    });
+    // What is cast: the space the bare halves and the insert leave, minus
+    // the pins in it.
     let cavity_volume_m3 = block_mc.signed_volume_m3()
         - bare_a.signed_volume_m3()
         - bare_b.signed_volume_m3()
+        - insert_volume_m3
         - pins_in_cavity_m3;
+    let (halves_undercut_area_m2, halves_max_undercut_depth_m) =
+        timed("mould: halves' undercut", || {
+            halves_undercut(&bare_a, &bare_b, &lo, &hi, config.column_spacing_m)
+        });
     let plug_volume_m3 = plug_checks.volume_m3;
     let (checks_a, checks_b) = timed("mould: checks", || {
         rayon::join(|| check_mesh(&half_a_local), || check_mesh(&half_b_local))
@@ -327,8 +441,35 @@ pub fn build_mould_with_cores(
         measure_key_clearance(&half_a_local, &half_b_local, &keys, config)
     });
     let plug_from_mould = mould_from_plug.inverse();
-    let (half_a_print, half_b_print) =
-        lay_flat(&half_a_local, &half_b_local, &lo, &hi, config.layout_gap_m);
+    let (a_print_from_mould, b_print_from_mould) = print_layout(&lo, &hi, config.layout_gap_m);
+    let half_a_print = half_a_local.transformed(&a_print_from_mould);
+    let half_b_print = half_b_local.transformed(&b_print_from_mould);
+    let insert = match insert_parts {
+        Some((with_a, with_b, crumbs_m3, enclosed_m3)) => {
+            let mut mesh = with_a.clone();
+            append(&mut mesh, &with_b);
+            let checks = check_mesh(&mesh);
+            if !checks.is_solid() {
+                return Err(EarplugError::ChecksFailed {
+                    what: "mould insert".into(),
+                    failures: checks.failures(),
+                });
+            }
+            let mut print = with_a.transformed(&a_print_from_mould);
+            append(&mut print, &with_b.transformed(&b_print_from_mould));
+            Some(SolubleInsert {
+                mesh: mesh.transformed(&plug_from_mould),
+                print,
+                volume_m3: insert_volume_m3,
+                pieces: checks.components,
+                pieces_with_b: check_mesh(&with_b).components,
+                crumbs_m3,
+                enclosed_m3,
+                checks,
+            })
+        }
+        None => None,
+    };
     Ok(MouldResult {
         half_a: half_a_local.transformed(&plug_from_mould),
         half_b: half_b_local.transformed(&plug_from_mould),
@@ -350,6 +491,9 @@ pub fn build_mould_with_cores(
         sprue_position: sprue_in_plug,
         vent_positions: vents_in_plug,
         cores: cores.to_vec(),
+        halves_undercut_area_m2,
+        halves_max_undercut_depth_m,
+        insert,
     })
 }
 
@@ -397,6 +541,8 @@ struct Fields<'a> {
     cores: Vec<MouldCore>,
     /// Long enough to leave the block from anywhere inside it, m.
     reach_m: f64,
+    /// The soluble insert's columns, taken out of both halves.
+    insert: Option<&'a InsertColumns>,
 }
 
 impl Fields<'_> {
@@ -436,6 +582,9 @@ impl Fields<'_> {
                 v = v.max(-core.channel_distance(p, self.reach_m));
             }
         }
+        if let Some(insert) = self.insert {
+            v = v.max(-insert.signed(p));
+        }
         v.max(-plug)
     }
 }
@@ -457,7 +606,13 @@ impl Columns {
 }
 
 /// Plug intervals along +z of the column at `(x, y)`, from below.
-fn column_intervals(bvh: &TriangleBvh, x: f64, y: f64, z0: f64, z1: f64) -> Vec<(f64, f64)> {
+pub(crate) fn column_intervals(
+    bvh: &TriangleBvh,
+    x: f64,
+    y: f64,
+    z0: f64,
+    z1: f64,
+) -> Vec<(f64, f64)> {
     let mut crossings = Vec::new();
     let mut origin = Vec3::new(x, y, z0);
     let mut t_total = 0.0;
@@ -495,7 +650,7 @@ fn thin_gap(bvh: &TriangleBvh, x: f64, y: f64, z0: f64, z1: f64) -> bool {
     bvh.closest_point(&mid, 0.5 * MIN_GAP_M).is_some()
 }
 
-fn columns(bvh: &TriangleBvh, lo: &Vec3, hi: &Vec3, spacing_m: f64) -> Columns {
+pub(crate) fn columns(bvh: &TriangleBvh, lo: &Vec3, hi: &Vec3, spacing_m: f64) -> Columns {
     let pad = 2.0 * spacing_m;
     let lo2 = [lo.x - pad, lo.y - pad];
     let dims = [
@@ -537,7 +692,7 @@ fn columns(bvh: &TriangleBvh, lo: &Vec3, hi: &Vec3, spacing_m: f64) -> Columns {
 }
 
 /// Undercut area and the deepest undercut (lateral distance to a releasing column).
-fn undercut_stats(cols: &Columns) -> (f64, f64) {
+pub(crate) fn undercut_stats(cols: &Columns) -> (f64, f64) {
     let cell = cols.spacing_m * cols.spacing_m;
     let area = cols.undercut.iter().filter(|&&u| u).count() as f64 * cell;
     let [nx, ny] = cols.dims;
@@ -724,26 +879,30 @@ fn measure_key_clearance(
     d.get(d.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
-/// A as is (outer face z = lo down), B turned over about x, both on z = 0, side by side.
-fn lay_flat(
-    a: &TriangleMesh,
-    b: &TriangleMesh,
-    lo: &Vec3,
-    hi: &Vec3,
-    gap: f64,
-) -> (TriangleMesh, TriangleMesh) {
-    let a_print = a.transformed(&Se3 {
+/// The print frames of the halves from the mould frame: A as is (outer
+/// face z = lo down), B turned over about x, both on z = 0, side by side.
+fn print_layout(lo: &Vec3, hi: &Vec3, gap: f64) -> (Se3, Se3) {
+    let a = Se3 {
         rotation: So3::identity(),
         translation: -*lo,
-    });
+    };
     let flip = So3::exp(&Vec3::new(std::f64::consts::PI, 0.0, 0.0));
     // After the flip (x, y, z) -> (x, -y, -z): B's top face (z = hi.z) goes to z = -hi.z.
     let shift = Vec3::new(-lo.x + (hi.x - lo.x) + gap, hi.y, hi.z);
-    let b_print = b.transformed(&Se3 {
+    let b = Se3 {
         rotation: flip,
         translation: shift,
-    });
-    (a_print, b_print)
+    };
+    (a, b)
+}
+
+/// Appends `other`'s vertices and triangles to `mesh`.
+fn append(mesh: &mut TriangleMesh, other: &TriangleMesh) {
+    let base = mesh.vertices.len() as u32;
+    mesh.vertices.extend_from_slice(&other.vertices);
+    mesh.triangles
+        .extend(other.triangles.iter().map(|t| t.map(|v| v + base)));
+    mesh.normals = None;
 }
 
 /// The columns of `plug` rotated so that `d` is the local z axis.

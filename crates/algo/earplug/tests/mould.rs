@@ -135,6 +135,88 @@ fn core_pins_remove_the_undercut_of_a_bent_bore() {
     assert_eq!(cored.cores.len(), 2);
 }
 
+/// The same L-bored block without core pins: the bore traps mould material
+/// for every draw. The soluble insert takes that material out of both
+/// halves, which then release with no undercut, and the three parts with
+/// the plug still fill the block.
+#[test]
+fn a_soluble_insert_takes_the_trapped_material_out_of_both_halves() {
+    let bend = Vec3::zeros();
+    let (out_x, out_z) = (Vec3::new(-0.007, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.005));
+    let r = 0.6e-3;
+    let f = move |p: &Vec3| {
+        let block = f2e_earplug::primitives::aabb(
+            p,
+            &Vec3::new(-0.005, -0.004, -0.003),
+            &Vec3::new(0.004, 0.004, 0.003),
+        );
+        let bore = f2e_earplug::primitives::capsule(p, &bend, &out_x, r)
+            .min(f2e_earplug::primitives::capsule(p, &bend, &out_z, r));
+        block.max(-bore)
+    };
+    let plug = solid(Vec3::repeat(-0.006), Vec3::repeat(0.006), 0.2e-3, f);
+    let config = MouldConfig {
+        voxel_size_m: 0.2e-3,
+        draw_candidates: 16,
+        ..MouldConfig::default()
+    };
+    let two = build_mould(&plug, &config).unwrap();
+    let three = build_mould(
+        &plug,
+        &MouldConfig {
+            soluble_insert: true,
+            ..config.clone()
+        },
+    )
+    .unwrap();
+    eprintln!(
+        "plug undercut {:.3} mm ({:.2} mm2); halves without insert {:.3} mm ({:.2} mm2), with {:.3} mm ({:.2} mm2); insert {:.2} mm3; cavity err {:.4} / {:.4}",
+        two.max_undercut_depth_m * 1e3,
+        two.undercut_area_m2 * 1e6,
+        two.halves_max_undercut_depth_m * 1e3,
+        two.halves_undercut_area_m2 * 1e6,
+        three.halves_max_undercut_depth_m * 1e3,
+        three.halves_undercut_area_m2 * 1e6,
+        three.insert.as_ref().map_or(0.0, |i| i.volume_m3 * 1e9),
+        two.cavity_volume_error,
+        three.cavity_volume_error,
+    );
+    assert!(two.insert.is_none(), "no insert unless asked for");
+    assert!(two.max_undercut_depth_m > 0.3e-3);
+    // The halves' own measure sees the plug's undercut (on its own lattice
+    // of columns, over the block: 3.3 against 2.4 mm² here).
+    let ratio = two.halves_undercut_area_m2 / two.undercut_area_m2;
+    assert!(
+        two.halves_max_undercut_depth_m > 0.3e-3 && (0.7..1.6).contains(&ratio),
+        "halves {} m2, plug {} m2",
+        two.halves_undercut_area_m2,
+        two.undercut_area_m2
+    );
+    let insert = three.insert.as_ref().expect("an insert");
+    assert!(insert.checks.is_solid());
+    assert!(three.checks_a.is_solid() && three.checks_b.is_solid());
+    assert!(three.halves_max_undercut_depth_m < 0.2e-3);
+    assert!(three.halves_undercut_area_m2 < 0.2 * two.halves_undercut_area_m2);
+    // The trapped material is at most the bore's part not along the draw
+    // (a capsule of 7 mm x 0.6 mm: 8 mm3), and more than nothing.
+    assert!(
+        insert.volume_m3 > 0.5e-9 && insert.volume_m3 < 10e-9,
+        "insert {} mm3",
+        insert.volume_m3 * 1e9
+    );
+    // Block = halves + insert + plug, as without the insert.
+    assert!(three.cavity_volume_error < 0.01);
+    assert!((three.cavity_volume_m3 - two.cavity_volume_m3).abs() < 0.01 * two.cavity_volume_m3);
+    // Printed with the halves: within their footprints, on or above the bed.
+    let (a_lo, a_hi) = three.half_a_print.bounds().unwrap();
+    let (b_lo, b_hi) = three.half_b_print.bounds().unwrap();
+    let (i_lo, i_hi) = insert.print.bounds().unwrap();
+    assert!(i_lo.x >= a_lo.x && i_hi.x <= b_hi.x && i_lo.z >= -1e-9);
+    assert!(i_lo.y >= a_lo.y.min(b_lo.y) && i_hi.y <= a_hi.y.max(b_hi.y));
+    // Every piece is held by a half.
+    assert_eq!(insert.enclosed_m3, 0.0);
+}
+
 /// A solid half a metre or a metre out (where a robot scan's world puts the
 /// ear) still reads back as a solid after a round trip through STL's f32
 /// millimetres: marching-cubes vertices a hair from a sample must stay apart

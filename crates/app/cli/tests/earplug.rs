@@ -126,6 +126,46 @@ fn earplug_then_mould_on_a_simulated_ear() {
     assert!(err < 0.02, "cavity vs plug volume {err}");
     // The vent recorded beside the STL is formed by two core pins.
     assert_eq!(report["core_pins_mm"].as_array().unwrap().len(), 2);
+    assert!(report["insert"].is_null() && !mould.join("mould_insert.stl").exists());
+    // With the soluble insert: a third solid where material is trapped, the
+    // halves' undercut gone (to the half-column floor of the measure), the
+    // parts still fill the block.
+    let three = dir.join("mould3");
+    let r = fit2ear(&[
+        "mould",
+        s(&out.join("earplug.stl")),
+        "--out",
+        s(&three),
+        "--voxel-mm",
+        "0.4",
+        "--soluble-insert",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let report3: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(three.join("mould_report.json")).unwrap())
+            .unwrap();
+    let field = |r: &serde_json::Value, k: &str| r[k].as_f64().unwrap();
+    let (area2, area3) = (
+        field(&report, "halves_undercut_area_mm2"),
+        field(&report3, "halves_undercut_area_mm2"),
+    );
+    eprintln!(
+        "two parts: {area2:.2} mm² (deepest {:.2} mm); with the insert {area3:.2} mm² ({:.2} mm)",
+        field(&report, "halves_max_undercut_depth_mm"),
+        field(&report3, "halves_max_undercut_depth_mm")
+    );
+    // (This small plug hardly has one: 0.18 mm² in two parts; the library's
+    // tests take a plug that traps material for every draw.)
+    assert!(area3 <= area2);
+    assert!(field(&report3, "halves_max_undercut_depth_mm") <= 0.2);
+    // The insert file is there exactly when the report has an insert.
+    let insert_path = three.join("mould_insert.stl");
+    assert_eq!(insert_path.exists(), !report3["insert"].is_null());
+    if insert_path.exists() {
+        assert!(check_mesh(&f2e_io::read_stl(&insert_path).unwrap()).is_solid());
+    }
+    let err3 = report3["cavity_volume_error"].as_f64().unwrap();
+    assert!(err3 < 0.02, "cavity vs plug volume {err3}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

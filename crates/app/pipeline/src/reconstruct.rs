@@ -250,10 +250,13 @@ pub fn reconstruct(
         if let Some(m) = &mould {
             f2e_io::write_stl(&dir.join("mould_a.stl"), &m.half_a)?;
             f2e_io::write_stl(&dir.join("mould_b.stl"), &m.half_b)?;
-            f2e_io::write_3mf(
-                &dir.join("mould.3mf"),
-                &[("mould_a", &m.half_a_print), ("mould_b", &m.half_b_print)],
-            )?;
+            let mut objects = vec![("mould_a", &m.half_a_print), ("mould_b", &m.half_b_print)];
+            if let Some(insert) = &m.insert {
+                f2e_io::write_stl(&dir.join("mould_insert.stl"), &insert.mesh)?;
+                objects.push(("mould_insert_soluble", &insert.print));
+                outputs.push("mould_insert.stl".into());
+            }
+            f2e_io::write_3mf(&dir.join("mould.3mf"), &objects)?;
             outputs.extend(["mould_a.stl", "mould_b.stl", "mould.3mf"].map(String::from));
         }
         f2e_io::write_atomic(
@@ -373,6 +376,15 @@ fn mould_json(m: &f2e_earplug::MouldResult) -> serde_json::Value {
         "key_clearance_mm": m.key_clearance_measured_m * 1e3,
         "checks_a": serde_json::to_value(&m.checks_a).unwrap_or(serde_json::Value::Null),
         "checks_b": serde_json::to_value(&m.checks_b).unwrap_or(serde_json::Value::Null),
+        "halves_undercut_area_mm2": m.halves_undercut_area_m2 * 1e6,
+        "halves_max_undercut_depth_mm": m.halves_max_undercut_depth_m * 1e3,
+        "insert": m.insert.as_ref().map(|i| serde_json::json!({
+            "volume_mm3": i.volume_m3 * 1e9,
+            "pieces": i.pieces,
+            "pieces_with_b": i.pieces_with_b,
+            "crumbs_mm3": i.crumbs_m3 * 1e9,
+            "enclosed_mm3": i.enclosed_m3 * 1e9,
+        })),
     })
 }
 

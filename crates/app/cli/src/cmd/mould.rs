@@ -43,6 +43,12 @@ pub struct MouldArgs {
     /// Mould the vent as part of the cavity (no core pins).
     #[arg(long)]
     pub no_cores: bool,
+    /// Take the mould material that undercuts trap out of both halves as a
+    /// third part, `mould_insert.stl`, to print in PVA or BVOH with half A
+    /// (two-material printer) and dissolve out of the cast: the halves then
+    /// release with no undercut.
+    #[arg(long)]
+    pub soluble_insert: bool,
 }
 
 /// The core pins of the vent recorded in an earplug report, if it has one.
@@ -107,6 +113,7 @@ pub fn run(args: MouldArgs) -> anyhow::Result<()> {
             *field = v * 1e-3;
         }
     }
+    config.soluble_insert |= args.soluble_insert;
     config.validate()?;
     let plug = f2e_io::read_stl(&args.plug)
         .with_context(|| format!("reading the earplug {}", args.plug.display()))?;
@@ -125,12 +132,15 @@ pub fn run(args: MouldArgs) -> anyhow::Result<()> {
         let path = args.out.join(name);
         f2e_io::write_stl(&path, mesh).with_context(|| format!("writing {}", path.display()))?;
     }
+    let mut objects = vec![("mould_a", &m.half_a_print), ("mould_b", &m.half_b_print)];
+    if let Some(insert) = &m.insert {
+        let path = args.out.join("mould_insert.stl");
+        f2e_io::write_stl(&path, &insert.mesh)
+            .with_context(|| format!("writing {}", path.display()))?;
+        objects.push(("mould_insert_soluble", &insert.print));
+    }
     let tmf = args.out.join("mould.3mf");
-    f2e_io::write_3mf(
-        &tmf,
-        &[("mould_a", &m.half_a_print), ("mould_b", &m.half_b_print)],
-    )
-    .with_context(|| format!("writing {}", tmf.display()))?;
+    f2e_io::write_3mf(&tmf, &objects).with_context(|| format!("writing {}", tmf.display()))?;
     let report = serde_json::json!({
         "draw_direction": m.draw_direction.as_slice(),
         "undercut_area_mm2": m.undercut_area_m2 * 1e6,
@@ -149,11 +159,33 @@ pub fn run(args: MouldArgs) -> anyhow::Result<()> {
         })).collect::<Vec<_>>(),
         "checks_a": m.checks_a,
         "checks_b": m.checks_b,
+        "halves_undercut_area_mm2": m.halves_undercut_area_m2 * 1e6,
+        "halves_max_undercut_depth_mm": m.halves_max_undercut_depth_m * 1e3,
+        "insert": m.insert.as_ref().map(|i| serde_json::json!({
+            "volume_mm3": i.volume_m3 * 1e9,
+            "pieces": i.pieces,
+            "pieces_printed_with_b": i.pieces_with_b,
+            "crumbs_left_to_the_silicone_mm3": i.crumbs_m3 * 1e9,
+            "enclosed_left_to_the_silicone_mm3": i.enclosed_m3 * 1e9,
+            "checks": i.checks,
+        })),
         "config": config,
     });
     let path = args.out.join("mould_report.json");
     f2e_io::write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())
         .with_context(|| format!("writing {}", path.display()))?;
+    if let Some(i) = &m.insert {
+        outln!(
+            "soluble insert: {:.1} mm³ in {} piece(s), {} printed with B (left to the silicone: {:.2} mm³ of crumbs, {:.2} mm³ held by no half); the halves' undercut with it {:.2} mm² (deepest {:.2} mm)",
+            i.volume_m3 * 1e9,
+            i.pieces,
+            i.pieces_with_b,
+            i.crumbs_m3 * 1e9,
+            i.enclosed_m3 * 1e9,
+            m.halves_undercut_area_m2 * 1e6,
+            m.halves_max_undercut_depth_m * 1e3,
+        );
+    }
     outln!(
         "mould: undercut {:.2} mm² (deepest {:.2} mm), cavity {:.1} mm³ vs plug {:.1} mm³ ({:.2} %), key gap {:.2} mm, {} vents, {} core pins -> {}",
         m.undercut_area_m2 * 1e6,
