@@ -19,6 +19,9 @@ use crate::bvh::TriangleBvh;
 use crate::mould::{Columns, column_intervals, columns, undercut_stats};
 use crate::sdf_grid::{SdfGrid, face_neighbours};
 
+/// A stretch of a column, `(from, to)` in z, m.
+type Interval = (f64, f64);
+
 /// Per column of a sampling grid (mould frame, draw = +z), the span of
 /// trapped material: from the top of the plug's first interval to the
 /// bottom of its last, where the column crosses the plug more than once.
@@ -42,17 +45,45 @@ impl InsertColumns {
     ) -> Self {
         // A hair off the samples so that rays do not run along mesh edges.
         let jitter = 1e-3 * spacing_m;
-        let spans = (0..dims[0] * dims[1])
+        let [nx, ny, _] = dims;
+        // Per column: the plug's extent (first entry, last exit) and the
+        // span it traps itself.
+        let own: Vec<Option<(Interval, Option<Interval>)>> = (0..nx * ny)
             .into_par_iter()
             .map(|k| {
-                let (i, j) = (k % dims[0], k / dims[0]);
+                let (i, j) = (k % nx, k / nx);
                 let x = origin.x + i as f64 * spacing_m + jitter;
                 let y = origin.y + j as f64 * spacing_m + jitter;
                 let iv = column_intervals(bvh, x, y, z0, z1);
-                match (iv.first(), iv.last()) {
-                    (Some(first), Some(last)) if iv.len() > 1 => Some((first.1, last.0)),
-                    _ => None,
+                let (first, last) = (iv.first()?, iv.last()?);
+                let span = (iv.len() > 1).then_some((first.1, last.0));
+                Some(((first.0, last.1), span))
+            })
+            .collect();
+        // The plug's trapping edge runs between sample columns: a column
+        // beside a trapping one may trap material over part of its width
+        // that a ray at its centre misses (a sliver of half left under the
+        // lip). So each column of the plug takes its neighbours' spans too,
+        // widened to reach its own plug extent, so that plug and insert stay
+        // one interval in it and the halves height fields. Columns outside
+        // the plug trap nothing and take nothing (their parting height need
+        // not lie in a neighbour's span).
+        let spans = (0..nx * ny)
+            .into_par_iter()
+            .map(|k| {
+                let ((entry, exit), _) = own[k]?;
+                let (i, j) = (k % nx, k / nx);
+                let mut merged: Option<(f64, f64)> = None;
+                for b in j.saturating_sub(1)..(j + 2).min(ny) {
+                    for a in i.saturating_sub(1)..(i + 2).min(nx) {
+                        if let Some((_, Some((lo, hi)))) = own[a + nx * b] {
+                            merged =
+                                Some(merged.map_or((lo, hi), |(m0, m1)| (m0.min(lo), m1.max(hi))));
+                        }
+                    }
                 }
+                let (lo, hi) = merged?;
+                Some((lo.min(exit), hi.max(entry)))
             })
             .collect();
         Self {
@@ -223,8 +254,9 @@ mod tests {
         assert!(cols.signed(&Vec3::new(0.0, 0.0, 3.5e-3)) > 0.0);
         assert!(cols.signed(&Vec3::new(0.0, 0.0, -0.5e-3)) > 0.0);
         assert!(cols.signed(&Vec3::new(9e-3, 0.0, 1.5e-3)) > 0.0);
-        // The trapping columns are the small slab's footprint, 2 x 2 mm.
+        // The trapping columns are the small slab's footprint, 2 x 2 mm,
+        // and the ring of columns around it.
         let area = cols.count() as f64 * voxel * voxel;
-        assert!((area - 4e-6).abs() < 1.0e-6, "area {area}");
+        assert!((area - 2.5e-3f64.powi(2)).abs() < 1.0e-6, "area {area}");
     }
 }

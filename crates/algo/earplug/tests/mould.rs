@@ -77,10 +77,9 @@ fn spool_mould_releases_across_its_axis() {
     assert!(check_mesh(&m.half_b_print).is_solid());
 }
 
-/// A block with an L-shaped bore (out through -x and +z): for every draw
-/// direction part of the bore is an undercut, unless two core pins form it.
-#[test]
-fn core_pins_remove_the_undercut_of_a_bent_bore() {
+/// A block with an L-shaped bore out through -x and +z: the block, the bend,
+/// the bore's two outer ends and its radius.
+fn l_bored_block() -> (TriangleMesh, Vec3, [Vec3; 2], f64) {
     let bend = Vec3::zeros();
     let (out_x, out_z) = (Vec3::new(-0.007, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.005));
     let r = 0.6e-3;
@@ -95,6 +94,14 @@ fn core_pins_remove_the_undercut_of_a_bent_bore() {
         block.max(-bore)
     };
     let plug = solid(Vec3::repeat(-0.006), Vec3::repeat(0.006), 0.2e-3, f);
+    (plug, bend, [out_x, out_z], r)
+}
+
+/// A block with an L-shaped bore (out through -x and +z): for every draw
+/// direction part of the bore is an undercut, unless two core pins form it.
+#[test]
+fn core_pins_remove_the_undercut_of_a_bent_bore() {
+    let (plug, bend, [out_x, out_z], r) = l_bored_block();
     assert!(check_mesh(&plug).is_solid());
     let config = MouldConfig {
         voxel_size_m: 0.2e-3,
@@ -141,20 +148,7 @@ fn core_pins_remove_the_undercut_of_a_bent_bore() {
 /// the plug still fill the block.
 #[test]
 fn a_soluble_insert_takes_the_trapped_material_out_of_both_halves() {
-    let bend = Vec3::zeros();
-    let (out_x, out_z) = (Vec3::new(-0.007, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.005));
-    let r = 0.6e-3;
-    let f = move |p: &Vec3| {
-        let block = f2e_earplug::primitives::aabb(
-            p,
-            &Vec3::new(-0.005, -0.004, -0.003),
-            &Vec3::new(0.004, 0.004, 0.003),
-        );
-        let bore = f2e_earplug::primitives::capsule(p, &bend, &out_x, r)
-            .min(f2e_earplug::primitives::capsule(p, &bend, &out_z, r));
-        block.max(-bore)
-    };
-    let plug = solid(Vec3::repeat(-0.006), Vec3::repeat(0.006), 0.2e-3, f);
+    let (plug, ..) = l_bored_block();
     let config = MouldConfig {
         voxel_size_m: 0.2e-3,
         draw_candidates: 16,

@@ -378,13 +378,20 @@ fn mould_json(m: &f2e_earplug::MouldResult) -> serde_json::Value {
         "checks_b": serde_json::to_value(&m.checks_b).unwrap_or(serde_json::Value::Null),
         "halves_undercut_area_mm2": m.halves_undercut_area_m2 * 1e6,
         "halves_max_undercut_depth_mm": m.halves_max_undercut_depth_m * 1e3,
-        "insert": m.insert.as_ref().map(|i| serde_json::json!({
-            "volume_mm3": i.volume_m3 * 1e9,
-            "pieces": i.pieces,
-            "pieces_with_b": i.pieces_with_b,
-            "crumbs_mm3": i.crumbs_m3 * 1e9,
-            "enclosed_mm3": i.enclosed_m3 * 1e9,
-        })),
+        "insert": m.insert.as_ref().map(insert_json),
+    })
+}
+
+/// The soluble insert's figures, as `summary.json` and `mould_report.json`
+/// give them.
+pub fn insert_json(i: &f2e_earplug::SolubleInsert) -> serde_json::Value {
+    serde_json::json!({
+        "volume_mm3": i.volume_m3 * 1e9,
+        "pieces": i.pieces,
+        "pieces_printed_with_b": i.pieces_with_b,
+        "crumbs_left_to_the_silicone_mm3": i.crumbs_m3 * 1e9,
+        "enclosed_left_to_the_silicone_mm3": i.enclosed_m3 * 1e9,
+        "checks": serde_json::to_value(&i.checks).unwrap_or(serde_json::Value::Null),
     })
 }
 

@@ -161,14 +161,7 @@ pub fn run(args: MouldArgs) -> anyhow::Result<()> {
         "checks_b": m.checks_b,
         "halves_undercut_area_mm2": m.halves_undercut_area_m2 * 1e6,
         "halves_max_undercut_depth_mm": m.halves_max_undercut_depth_m * 1e3,
-        "insert": m.insert.as_ref().map(|i| serde_json::json!({
-            "volume_mm3": i.volume_m3 * 1e9,
-            "pieces": i.pieces,
-            "pieces_printed_with_b": i.pieces_with_b,
-            "crumbs_left_to_the_silicone_mm3": i.crumbs_m3 * 1e9,
-            "enclosed_left_to_the_silicone_mm3": i.enclosed_m3 * 1e9,
-            "checks": i.checks,
-        })),
+        "insert": m.insert.as_ref().map(f2e_pipeline::reconstruct::insert_json),
         "config": config,
     });
     let path = args.out.join("mould_report.json");
