@@ -1,4 +1,4 @@
-//! `fit2ear reconstruct <recording> --out DIR [--config FILE.toml] [--mould]`.
+//! `fit2ear reconstruct <recording> --out DIR [--config FILE.toml] [--mould] [--soluble-insert]`.
 
 use crate::stdout::outln;
 use anyhow::Context;
@@ -18,6 +18,11 @@ pub struct ReconstructArgs {
     /// Also build the two-part casting mould.
     #[arg(long)]
     pub mould: bool,
+    /// Build the mould with a soluble insert for the material its undercuts
+    /// trap (`mould_insert.stl`, see `fit2ear mould --soluble-insert`);
+    /// implies `--mould`.
+    #[arg(long)]
+    pub soluble_insert: bool,
     /// Skip the evaluation against `groundtruth/` (sets `output.evaluate = false`).
     #[arg(long)]
     pub no_eval: bool,
@@ -39,7 +44,8 @@ pub fn load_config(path: Option<&Path>) -> anyhow::Result<f2e_pipeline::Config> 
 /// Runs `fit2ear reconstruct`.
 pub fn run(args: ReconstructArgs) -> anyhow::Result<()> {
     let mut config = load_config(args.config.as_deref())?;
-    config.output.mould |= args.mould;
+    config.output.mould |= args.mould || args.soluble_insert;
+    config.mould.soluble_insert |= args.soluble_insert;
     config.output.evaluate &= !args.no_eval;
     let progress = crate::progress::TerminalProgress::new("");
     let summary = f2e_pipeline::reconstruct(&args.recording, &args.out, &config, &progress)
