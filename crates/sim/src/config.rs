@@ -137,6 +137,15 @@ pub struct CameraConfig {
     pub rgb_scale: u32,
     /// Frame rate, Hz.
     pub frame_rate_hz: f64,
+    /// Irregular capture: each frame is taken this far (1 σ, Gaussian, clamped
+    /// to 0.4 of a frame period) from its nominal time, and stamped with the
+    /// time it was really taken, s (0 = a perfectly regular stream).
+    pub frame_time_jitter_s: f64,
+    /// Probability that a frame is dropped (never written, as a phone under
+    /// load skips frames); the survivors are numbered 0, 1, 2, ... without
+    /// gaps, so only their timestamps show the drop. The first and last frame
+    /// are always kept.
+    pub frame_drop_probability: f64,
 }
 
 impl Default for CameraConfig {
@@ -148,6 +157,8 @@ impl Default for CameraConfig {
             principal_offset_at_640_px: [0.6, -0.8],
             rgb_scale: 1,
             frame_rate_hz: 10.0,
+            frame_time_jitter_s: 0.0,
+            frame_drop_probability: 0.0,
         }
     }
 }

@@ -89,6 +89,13 @@ fn validate(cfg: &SimConfig) -> Result<(), SimError> {
     if !(c.frame_rate_hz > 0.0 && c.fx_at_640_px > 0.0) {
         return bad("camera.frame_rate_hz and camera.fx_at_640_px must be positive");
     }
+    let period_s = 1.0 / c.frame_rate_hz;
+    if !(c.frame_time_jitter_s >= 0.0 && c.frame_time_jitter_s <= 0.4 * period_s) {
+        return bad("camera.frame_time_jitter_s must be in [0, 0.4 / frame_rate_hz]");
+    }
+    if !(0.0..=0.9).contains(&c.frame_drop_probability) {
+        return bad("camera.frame_drop_probability must be in [0, 0.9]");
+    }
     if !(1..=100).contains(&cfg.jpeg_quality) {
         return bad("jpeg_quality must be in 1..=100");
     }
@@ -142,6 +149,34 @@ struct Plan {
     duration_s: f64,
     origin_ns: i64,
     imu_from_camera: Se3,
+    /// The frames that are taken: (nominal frame number, trajectory time s),
+    /// in time order.
+    shots: Vec<(u32, f64)>,
+}
+
+/// When each frame is taken (camera.frame_time_jitter_s) and which are
+/// dropped (camera.frame_drop_probability). A regular stream draws nothing,
+/// so the defaults leave every other random stream as it was.
+fn shot_schedule(cfg: &SimConfig, duration_s: f64) -> Vec<(u32, f64)> {
+    let c = &cfg.camera;
+    let period_s = 1.0 / c.frame_rate_hz;
+    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, "shots", 0));
+    let last = cfg.frames - 1;
+    (0..cfg.frames)
+        .filter_map(|k| {
+            let mut t = k as f64 * period_s;
+            if c.frame_time_jitter_s > 0.0 {
+                let z: f64 = rng.sample(StandardNormal);
+                let dt = (z * c.frame_time_jitter_s).clamp(-0.4 * period_s, 0.4 * period_s);
+                t = (t + dt).clamp(0.0, duration_s);
+            }
+            let dropped = c.frame_drop_probability > 0.0
+                && rng.random::<f64>() < c.frame_drop_probability
+                && k != 0
+                && k != last;
+            (!dropped).then_some((k, t))
+        })
+        .collect()
 }
 
 fn plan(cfg: &SimConfig, scene: &Scene) -> Result<Plan, SimError> {
@@ -168,21 +203,19 @@ fn plan(cfg: &SimConfig, scene: &Scene) -> Result<Plan, SimError> {
         duration_s,
         origin_ns: 1_000_000_000_000 + (cfg.seed % 1000) as i64 * 1_000_000_000,
         imu_from_camera: imu_from_camera(&cfg.imu),
+        shots: shot_schedule(cfg, duration_s),
     })
 }
 
-fn frame_time_ns(plan: &Plan, cfg: &SimConfig, k: u32) -> i64 {
-    plan.origin_ns + (k as f64 / cfg.camera.frame_rate_hz * 1e9).round() as i64
-}
-
+/// Renders the `i`-th frame taken (`plan.shots[i]`), written as frame `i`.
 fn render_frame(
     cfg: &SimConfig,
     scene: &Scene,
     plan: &Plan,
-    k: u32,
+    i: usize,
     camera: &PinholeCamera,
 ) -> (Frame, Se3) {
-    let t = k as f64 / cfg.camera.frame_rate_hz;
+    let (k, t) = plan.shots[i];
     let pose = plan.path.traj().world_from_camera(t);
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, "frame", k as u64));
     let rays = cast_image(scene, camera, &pose, cfg.noise.max_range_m * 1.2);
@@ -211,8 +244,8 @@ fn render_frame(
         )
     };
     let frame = Frame {
-        index: k,
-        timestamp_ns: frame_time_ns(plan, cfg, k),
+        index: i as u32,
+        timestamp_ns: plan.origin_ns + (t * 1e9).round() as i64,
         camera: *camera,
         depth: DepthMap {
             width: camera.width,
@@ -246,8 +279,10 @@ fn joint_log(cfg: &SimConfig, plan: &Plan) -> Option<(Vec<JointSample>, Vec<[f64
             }
         })
         .collect();
-    let at_frames = (0..cfg.frames)
-        .map(|k| sweep.joints_at(k as f64 / cfg.camera.frame_rate_hz))
+    let at_frames = plan
+        .shots
+        .iter()
+        .map(|&(_, t)| sweep.joints_at(t))
         .collect();
     Some((samples, at_frames))
 }
@@ -328,6 +363,7 @@ fn truth_json(
         "shape": ear_shape(cfg),
         "shape_config": cfg.shape,
         "frames": cfg.frames,
+        "frames_written": plan.shots.len(),
         "invalid_as_zero": cfg.invalid_as_zero,
     })
 }
@@ -438,10 +474,10 @@ pub fn simulate_in_memory_with_scene(
     scene: Option<Scene>,
 ) -> Result<(Recording, GroundTruthData), SimError> {
     let p = prepare(config, scene)?;
-    let mut frames = Vec::with_capacity(config.frames as usize);
-    let mut poses = Vec::with_capacity(config.frames as usize);
-    for k in 0..config.frames {
-        let (frame, pose) = render_frame(config, &p.scene, &p.plan, k, &p.camera);
+    let mut frames = Vec::with_capacity(p.plan.shots.len());
+    let mut poses = Vec::with_capacity(p.plan.shots.len());
+    for i in 0..p.plan.shots.len() {
+        let (frame, pose) = render_frame(config, &p.scene, &p.plan, i, &p.camera);
         poses.push((frame.timestamp_ns as f64 * 1e-9, pose));
         frames.push(frame);
     }
@@ -498,12 +534,13 @@ pub fn simulate_with_scene(
     let p = prepare(config, scene)?;
     let werr = |e: f2e_io::IoError| SimError::Write(e.to_string());
     let mut writer = RecordingWriter::create(out_dir).map_err(werr)?;
-    let mut poses = Vec::with_capacity(config.frames as usize);
+    let shots = p.plan.shots.len();
+    let mut poses = Vec::with_capacity(shots);
     let (mut valid, mut total) = (0usize, 0usize);
     let mut render_s = 0.0;
-    for k in 0..config.frames {
+    for i in 0..shots {
         let t = Instant::now();
-        let (frame, pose) = render_frame(config, &p.scene, &p.plan, k, &p.camera);
+        let (frame, pose) = render_frame(config, &p.scene, &p.plan, i, &p.camera);
         render_s += t.elapsed().as_secs_f64();
         valid += frame.depth.depth_m.iter().filter(|d| d.is_finite()).count();
         total += frame.depth.depth_m.len();
@@ -516,7 +553,7 @@ pub fn simulate_with_scene(
         writer
             .write_frame(&to_write, config.jpeg_quality)
             .map_err(werr)?;
-        progress(k + 1, config.frames);
+        progress(i as u32 + 1, shots as u32);
     }
     let imu = imu(config, &p.plan);
     writer.append_imu(&imu.samples).map_err(werr)?;
@@ -541,7 +578,7 @@ pub fn simulate_with_scene(
     writer.finish(&meta_json(config, &p.plan)).map_err(werr)?;
     Ok(SimSummary {
         out_dir: out_dir.to_path_buf(),
-        frames: config.frames as usize,
+        frames: shots,
         imu_samples: imu.samples.len(),
         joint_samples,
         valid_depth_fraction: valid as f64 / total.max(1) as f64,

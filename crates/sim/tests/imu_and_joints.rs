@@ -195,3 +195,50 @@ fn fk_of_logged_joints_reproduces_the_camera_poses() {
     );
     assert!(pos > 1e-4, "encoder noise missing? {pos}");
 }
+
+#[test]
+fn an_irregular_stream_is_stamped_with_the_times_the_frames_were_taken() {
+    let mut cfg = tiny(SimConfig::robot_default(29), 41);
+    cfg.robot.encoder_noise_rad = 0.0;
+    let (regular, _) = simulate_in_memory(&cfg).expect("simulate");
+    let stamps = |r: &Recording| r.frames.iter().map(|f| f.timestamp_ns).collect::<Vec<_>>();
+    let t0 = stamps(&regular);
+    assert_eq!(t0.len(), 41);
+    assert!(t0.windows(2).all(|w| w[1] - w[0] == 100_000_000), "{t0:?}");
+
+    cfg.camera.frame_time_jitter_s = 0.008;
+    cfg.camera.frame_drop_probability = 0.25;
+    let (rec, gt) = simulate_in_memory(&cfg).expect("simulate");
+    let t = stamps(&rec);
+    let n = t.len();
+    assert!((20..38).contains(&n), "{n} frames kept of 41");
+    assert!(
+        rec.frames
+            .iter()
+            .enumerate()
+            .all(|(i, f)| f.index == i as u32)
+    );
+    assert_eq!(gt.world_from_camera.len(), n);
+    assert!(t.windows(2).all(|w| w[1] > w[0]), "{t:?}");
+    // The first and last frame are kept, within the jitter of their slots.
+    assert!((t[0] - t0[0]).abs() <= 32_000_000 && (t[n - 1] - t0[40]).abs() <= 32_000_000);
+    let gaps: Vec<i64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(
+        gaps.iter().any(|&g| g > 170_000_000),
+        "no dropped frame shows: {gaps:?}"
+    );
+    let off_slot = t
+        .iter()
+        .filter(|&&s| (s - t0[0]) % 100_000_000 != 0)
+        .count();
+    assert!(
+        off_slot > n / 2,
+        "jitter missing: {off_slot} of {n} off the 10 Hz slots"
+    );
+    // Each stamp is the time of its pose: the arm's joints at the stamp give it.
+    let (pos, rot) = fk_errors(&cfg);
+    assert!(
+        pos < 1e-4 && rot < 1e-3,
+        "irregular stream: {pos} m, {rot} rad"
+    );
+}
