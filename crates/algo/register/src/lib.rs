@@ -39,7 +39,7 @@ pub mod ransac;
 pub use depth_to_cloud::{DepthToCloudConfig, PixelRoi, depth_to_cloud};
 pub use error::RegisterError;
 pub use fpfh::{FPFH_DIM, Fpfh, FpfhConfig, compute_fpfh};
-pub use icp::{IcpConfig, IcpResult, colored_icp, gicp, icp_point_to_plane};
+pub use icp::{GicpCovariance, IcpConfig, IcpResult, colored_icp, gicp, icp_point_to_plane};
 pub use kernel::RobustKernel;
 pub use matching::match_features;
 pub use pair::{

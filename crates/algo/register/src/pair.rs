@@ -6,8 +6,8 @@
 use crate::error::RegisterError;
 use crate::fpfh::{Fpfh, FpfhConfig, compute_fpfh};
 use crate::icp::{
-    IcpConfig, IcpResult, color_gradients, colored_icp_with, estimate_covariances, gicp_with,
-    icp_point_to_plane_with_index,
+    GicpCovariance, IcpConfig, IcpResult, color_gradients, colored_icp_with,
+    covariances_from_normals, estimate_covariances, gicp_with, icp_point_to_plane_with_index,
 };
 use crate::ransac::{GlobalResult, RansacConfig, ransac_fpfh};
 use f2e_geom::{
@@ -56,7 +56,14 @@ pub struct RegistrationConfig {
     /// Coarse-to-fine schedule, coarsest first. Default: 2 mm voxels with a
     /// 4 mm gate, then the prepared cloud with a 2 mm gate.
     pub levels: Vec<IcpLevel>,
-    /// The local method. Default point-to-plane.
+    /// The local method. Default generalized ICP with the covariances from
+    /// the clouds' normals ([`IcpConfig::gicp_covariance`]): point-to-plane
+    /// ICP of 1 mm-voxel ear clouds makes the camera trajectory 0.03-0.28 %
+    /// too large (0.16 % with no depth noise at all), generalized ICP about
+    /// a fifth of that, and on 17 simulated recordings the camera ATE went
+    /// from a median 0.186 to 0.140 mm on robot scans and 0.186 to 0.114 mm
+    /// free-hand (14 better, 3 worse) for about a fifth more trajectory time
+    /// (`bench/robustness/RESULTS.md`).
     pub method: LocalMethod,
     /// A local result with a lower fitness is not trusted. Default 0.3.
     pub min_fitness: f64,
@@ -89,7 +96,7 @@ impl Default for RegistrationConfig {
                     max_iterations: 30,
                 },
             ],
-            method: LocalMethod::PointToPlane,
+            method: LocalMethod::Gicp,
             min_fitness: 0.3,
             max_rmse_m: 0.001,
             fallback_to_global: true,
@@ -200,12 +207,17 @@ fn prepare_level(
     let tree = OnceLock::new();
     let index = LazyKdTree::new(&cloud.points, &tree);
     let covariances = (config.method == LocalMethod::Gicp).then(|| {
-        estimate_covariances(
-            &cloud,
-            &index,
-            config.icp.gicp_num_neighbors,
-            config.icp.gicp_epsilon,
-        )
+        match (&cloud.normals, config.icp.gicp_covariance) {
+            (Some(normals), GicpCovariance::Normals) => {
+                covariances_from_normals(normals, config.icp.gicp_epsilon)
+            }
+            _ => estimate_covariances(
+                &cloud,
+                &index,
+                config.icp.gicp_num_neighbors,
+                config.icp.gicp_epsilon,
+            ),
+        }
     });
     let gradients = if config.method == LocalMethod::Colored && cloud.colors.is_some() {
         Some(color_gradients(

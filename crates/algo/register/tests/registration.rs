@@ -37,9 +37,22 @@ fn local_methods_recover_a_known_transform_from_both_sides() {
         let guess = offset * truth;
         type Method =
             fn(&PointCloud, &PointCloud, &Se3, &IcpConfig) -> Result<IcpResult, RegisterError>;
-        let methods: [(&str, Method); 3] = [
+        fn gicp_neighbors(
+            s: &PointCloud,
+            t: &PointCloud,
+            g: &Se3,
+            c: &IcpConfig,
+        ) -> Result<IcpResult, RegisterError> {
+            let c = IcpConfig {
+                gicp_covariance: GicpCovariance::Neighbors,
+                ..c.clone()
+            };
+            gicp(s, t, g, &c)
+        }
+        let methods: [(&str, Method); 4] = [
             ("point-to-plane", icp_point_to_plane),
-            ("gicp", gicp),
+            ("gicp (covariances from the normals)", gicp),
+            ("gicp (covariances from 20 neighbours)", gicp_neighbors),
             ("colored", colored_icp),
         ];
         for (name, method) in methods {

@@ -4,6 +4,22 @@ use crate::error::RegisterError;
 use crate::kernel::RobustKernel;
 use f2e_geom::{Mat6, Se3};
 
+/// Where generalized ICP takes each point's covariance from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GicpCovariance {
+    /// From the point's `gicp_num_neighbors` nearest neighbours, regularised
+    /// to a disc (Segal et al. 2009; Open3D).
+    Neighbors,
+    /// The same disc, across the normal the cloud already carries
+    /// ([`crate::icp::covariances_from_normals`]): no neighbour search, and
+    /// the cloud's normals (fitted over a radius, averaged by the voxel
+    /// downsampling) are steadier than 20 neighbours' on noisy depth. Clouds
+    /// without normals fall back to [`GicpCovariance::Neighbors`].
+    #[default]
+    Normals,
+}
+
 /// ICP settings (one scale; [`crate::RegistrationConfig`] chains scales).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -41,6 +57,10 @@ pub struct IcpConfig {
     pub min_constraint_ratio: f64,
     /// GICP: neighbours of each point's covariance. Default 20.
     pub gicp_num_neighbors: usize,
+    /// GICP: where each point's covariance comes from. Default
+    /// [`GicpCovariance::Normals`] (Open3D fits them to neighbours:
+    /// [`GicpCovariance::Neighbors`]).
+    pub gicp_covariance: GicpCovariance,
     /// GICP: covariances are regularised to eigenvalues `(ε, 1, 1)` times the
     /// largest (Segal et al. 2009 plane model). Default 1e-3.
     pub gicp_epsilon: f64,
@@ -65,6 +85,7 @@ impl Default for IcpConfig {
             min_inliers: 30,
             min_constraint_ratio: 1e-3,
             gicp_num_neighbors: 20,
+            gicp_covariance: GicpCovariance::Normals,
             gicp_epsilon: 1e-3,
             colored_lambda_geometric: 0.968,
             colored_gradient_max_neighbors: 30,

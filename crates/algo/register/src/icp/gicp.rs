@@ -2,7 +2,7 @@
 //! residual `e = T p − q` with cost `eᵀ (C_q + R C_p Rᵀ)⁻¹ e`, each covariance
 //! regularised to a flat disc.
 
-use super::config::{IcpConfig, IcpResult};
+use super::config::{GicpCovariance, IcpConfig, IcpResult};
 use super::engine::{Objective, System, check_inputs, run};
 use crate::error::RegisterError;
 use f2e_geom::{KdTree, Mat3, NearestNeighbors, PointCloud, Se3, Vec3};
@@ -49,6 +49,16 @@ pub fn estimate_covariances(
         .collect()
 }
 
+/// The covariances [`estimate_covariances`] gives, with the disc's thin axis
+/// along each given unit normal instead of a fitted one:
+/// `(I − (1 − ε) n nᵀ) · 1e-6`.
+pub fn covariances_from_normals(normals: &[Vec3], epsilon: f64) -> Vec<Mat3> {
+    normals
+        .iter()
+        .map(|n| (Mat3::identity() - n * n.transpose() * (1.0 - epsilon)) * 1e-6)
+        .collect()
+}
+
 struct Gicp<'a> {
     target_points: &'a [Vec3],
     source_covs: &'a [Mat3],
@@ -82,7 +92,8 @@ impl Objective for Gicp<'_> {
 }
 
 /// Generalized ICP of `source` onto `target` from `guess_target_from_source`;
-/// covariances are estimated here (see [`gicp_with`] to reuse them).
+/// covariances are estimated here as `config.gicp_covariance` says (see
+/// [`gicp_with`] to reuse them).
 pub fn gicp(
     source: &PointCloud,
     target: &PointCloud,
@@ -93,8 +104,14 @@ pub fn gicp(
     let source_tree = KdTree::new(&source.points);
     let target_tree = KdTree::new(&target.points);
     let k = config.gicp_num_neighbors;
-    let source_covs = estimate_covariances(source, &source_tree, k, config.gicp_epsilon);
-    let target_covs = estimate_covariances(target, &target_tree, k, config.gicp_epsilon);
+    let covs = |cloud: &PointCloud, tree: &KdTree| match (&cloud.normals, config.gicp_covariance) {
+        (Some(normals), GicpCovariance::Normals) => {
+            covariances_from_normals(normals, config.gicp_epsilon)
+        }
+        _ => estimate_covariances(cloud, tree, k, config.gicp_epsilon),
+    };
+    let source_covs = covs(source, &source_tree);
+    let target_covs = covs(target, &target_tree);
     gicp_with(
         source,
         &source_covs,
@@ -150,6 +167,41 @@ mod tests {
     use f2e_geom::Vec6;
     use f2e_geom::testing::assert_jacobian_numeric;
     use nalgebra::{DMatrix, DVector};
+
+    #[test]
+    fn covariances_from_normals_match_the_fitted_ones_on_a_sphere() {
+        // On a sphere the fitted disc's thin axis is the radial normal.
+        let radius = 0.02;
+        let mut points = Vec::new();
+        for i in 0..60 {
+            for j in 0..60 {
+                let (th, ph) = (0.3 + i as f64 * 0.004, 0.2 + j as f64 * 0.004);
+                points.push(Vec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos()) * radius);
+            }
+        }
+        let normals: Vec<Vec3> = points.iter().map(|p| p / radius).collect();
+        let cloud = PointCloud::from_points(points.clone());
+        let tree = KdTree::new(&cloud.points);
+        let fitted = estimate_covariances(&cloud, &tree, 20, 1e-3);
+        let from_normals = covariances_from_normals(&normals, 1e-3);
+        // Away from the patch's edge (lopsided neighbourhoods) the two agree
+        // to a hundredth of a radian of the thin axis.
+        let mut worst = 0.0_f64;
+        for i in 5..55 {
+            for j in 5..55 {
+                let k = i * 60 + j;
+                worst = worst.max((fitted[k] - from_normals[k]).abs().max() * 1e6);
+            }
+        }
+        assert!(worst < 0.01, "{worst}");
+        // Both are discs: eigenvalues (ε, 1, 1) mm².
+        let e = nalgebra::SymmetricEigen::new(from_normals[0]).eigenvalues;
+        let mut e: Vec<f64> = e.iter().map(|v| v * 1e6).collect();
+        e.sort_by(f64::total_cmp);
+        assert!(
+            (e[0] - 1e-3).abs() < 1e-12 && (e[1] - 1.0).abs() < 1e-12 && (e[2] - 1.0).abs() < 1e-12
+        );
+    }
 
     #[test]
     fn gicp_jacobian_matches_numeric() {
