@@ -60,10 +60,10 @@ pub struct RegistrationConfig {
     /// the clouds' normals ([`IcpConfig::gicp_covariance`]): point-to-plane
     /// ICP of 1 mm-voxel ear clouds makes the camera trajectory 0.03-0.28 %
     /// too large (0.16 % with no depth noise at all), generalized ICP about
-    /// a fifth of that, and on 17 simulated recordings the camera ATE went
-    /// from a median 0.186 to 0.140 mm on robot scans and 0.186 to 0.114 mm
-    /// free-hand (14 better, 3 worse) for about a fifth more trajectory time
-    /// (`bench/robustness/RESULTS.md`).
+    /// a fifth of that. On the 32 simulated recordings of subjects 1-4 the
+    /// camera ATE median went 0.145 -> 0.114 mm on robot scans (13 of 16
+    /// better) and 0.188 -> 0.141 mm free-hand (11 of 16), for 13-28 % more
+    /// trajectory time (`bench/robustness/RESULTS.md`).
     pub method: LocalMethod,
     /// A local result with a lower fitness is not trusted. Default 0.3.
     pub min_fitness: f64,
