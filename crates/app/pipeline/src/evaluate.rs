@@ -14,9 +14,10 @@ pub const SURFACE_THRESHOLDS_M: [f64; 3] = [0.25e-3, 0.5e-3, 1.0e-3];
 pub struct EvalReport {
     /// ATE/RPE of the camera trajectory.
     pub trajectory: Option<f2e_eval::TrajectoryMetrics>,
-    /// Ear-model surface metrics in the true frame (25 mm around the ear).
+    /// Ear-model surface metrics in the true frame (25 mm around the ear),
+    /// placed there by [`f2e_eval::scene_alignment`].
     pub surface: Option<f2e_surface::SurfaceMetrics>,
-    /// Where the earplug was placed against the true canal.
+    /// Where the earplug was placed against the true canal (same placement).
     pub anatomy: Option<AnatomyMetrics>,
     /// Problems that prevented a metric.
     pub notes: Vec<String>,
@@ -216,8 +217,20 @@ pub fn evaluate_outputs(
     let mut surface = None;
     let mut anatomy_eval = None;
     if let Some(t) = &trajectory {
+        // The ear model and the plug are placed in the true frame by what
+        // the cameras see around the ear, not by their positions (the ATE's
+        // alignment): a common tilt of the estimated cameras would misplace
+        // a perfectly shaped ear by the tilt times the viewing distance.
+        let gt_from_est_scene = gt
+            .truth
+            .get("ear_center_in_world")
+            .and_then(vec3_of)
+            .and_then(|c| {
+                f2e_eval::scene_alignment(&est, &gt.world_from_camera, &c, EAR_REGION_RADIUS_M)
+            })
+            .unwrap_or(t.gt_from_est);
         if let Some((a, mesh)) = plug {
-            anatomy_eval = anatomy_metrics(&gt.truth, &t.gt_from_est, a, Some(mesh));
+            anatomy_eval = anatomy_metrics(&gt.truth, &gt_from_est_scene, a, Some(mesh));
             if anatomy_eval.is_none() {
                 notes.push("anatomy: truth.json has no canal landmarks".into());
             }
@@ -233,7 +246,7 @@ pub fn evaluate_outputs(
             gt.truth.get("ear_center_in_world").and_then(vec3_of),
         ) {
             (Some(reference), Some(center)) => {
-                let ear_in_truth = ear.transformed(&t.gt_from_est);
+                let ear_in_truth = ear.transformed(&gt_from_est_scene);
                 let mask = camera.map(|cam| {
                     let views: Vec<(PinholeCamera, Se3)> = gt
                         .world_from_camera
