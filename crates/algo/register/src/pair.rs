@@ -6,8 +6,8 @@
 use crate::error::RegisterError;
 use crate::fpfh::{Fpfh, FpfhConfig, compute_fpfh};
 use crate::icp::{
-    GicpCovariance, IcpConfig, IcpResult, color_gradients, colored_icp_with,
-    covariances_from_normals, estimate_covariances, gicp_with, icp_point_to_plane_with_index,
+    IcpConfig, IcpResult, color_gradients, colored_icp_with, covariances_for, gicp_with,
+    icp_point_to_plane_with_index,
 };
 use crate::ransac::{GlobalResult, RansacConfig, ransac_fpfh};
 use f2e_geom::{
@@ -206,19 +206,8 @@ fn prepare_level(
     };
     let tree = OnceLock::new();
     let index = LazyKdTree::new(&cloud.points, &tree);
-    let covariances = (config.method == LocalMethod::Gicp).then(|| {
-        match (&cloud.normals, config.icp.gicp_covariance) {
-            (Some(normals), GicpCovariance::Normals) => {
-                covariances_from_normals(normals, config.icp.gicp_epsilon)
-            }
-            _ => estimate_covariances(
-                &cloud,
-                &index,
-                config.icp.gicp_num_neighbors,
-                config.icp.gicp_epsilon,
-            ),
-        }
-    });
+    let covariances =
+        (config.method == LocalMethod::Gicp).then(|| covariances_for(&cloud, &index, &config.icp));
     let gradients = if config.method == LocalMethod::Colored && cloud.colors.is_some() {
         Some(color_gradients(
             &cloud,

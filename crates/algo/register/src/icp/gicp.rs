@@ -59,6 +59,22 @@ pub fn covariances_from_normals(normals: &[Vec3], epsilon: f64) -> Vec<Mat3> {
         .collect()
 }
 
+/// The covariances of `cloud` as `config.gicp_covariance` says: from its
+/// normals ([`covariances_from_normals`]) when it has them and that is
+/// chosen, otherwise fitted to neighbours in `index` ([`estimate_covariances`]).
+pub fn covariances_for(
+    cloud: &PointCloud,
+    index: &impl NearestNeighbors,
+    config: &IcpConfig,
+) -> Vec<Mat3> {
+    match (&cloud.normals, config.gicp_covariance) {
+        (Some(normals), GicpCovariance::Normals) => {
+            covariances_from_normals(normals, config.gicp_epsilon)
+        }
+        _ => estimate_covariances(cloud, index, config.gicp_num_neighbors, config.gicp_epsilon),
+    }
+}
+
 struct Gicp<'a> {
     target_points: &'a [Vec3],
     source_covs: &'a [Mat3],
@@ -103,15 +119,8 @@ pub fn gicp(
     check_inputs(source, target, guess_target_from_source, config)?;
     let source_tree = KdTree::new(&source.points);
     let target_tree = KdTree::new(&target.points);
-    let k = config.gicp_num_neighbors;
-    let covs = |cloud: &PointCloud, tree: &KdTree| match (&cloud.normals, config.gicp_covariance) {
-        (Some(normals), GicpCovariance::Normals) => {
-            covariances_from_normals(normals, config.gicp_epsilon)
-        }
-        _ => estimate_covariances(cloud, tree, k, config.gicp_epsilon),
-    };
-    let source_covs = covs(source, &source_tree);
-    let target_covs = covs(target, &target_tree);
+    let source_covs = covariances_for(source, &source_tree, config);
+    let target_covs = covariances_for(target, &target_tree, config);
     gicp_with(
         source,
         &source_covs,
