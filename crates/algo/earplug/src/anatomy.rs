@@ -56,6 +56,19 @@ pub struct EarAnatomy {
     pub concha_radius_m: f64,
     /// Unit direction out of the head (faceplate normal).
     pub outward: Vec3,
+    /// Height of the concha rim (the faceplate level) above the canal
+    /// entrance, m. More than [`MAX_CONCHA_DEPTH_M`] means every canal track
+    /// found started deep in the canal: the plug would reach too deep.
+    #[serde(default)]
+    pub concha_depth_m: f64,
+}
+
+impl EarAnatomy {
+    /// Whether the concha came out deeper than a concha is
+    /// ([`MAX_CONCHA_DEPTH_M`]): the entrance may lie deep in the canal.
+    pub fn concha_too_deep(&self) -> bool {
+        self.concha_depth_m > MAX_CONCHA_DEPTH_M
+    }
 }
 
 /// Radius around the centre searched for the ear, m.
@@ -82,7 +95,7 @@ const MIN_CONCHA_DEPTH_M: f64 = 2.5e-3;
 /// puts the faceplate higher (17.4 and 21.8 mm on the two such of 112
 /// reconstructed simulated ears, at most 14.3 mm on the others); the next
 /// track is preferred, m.
-const MAX_CONCHA_DEPTH_M: f64 = 16e-3;
+pub const MAX_CONCHA_DEPTH_M: f64 = 16e-3;
 /// Skin pieces closer than this join the concha bowl: the seams of a surface
 /// soup and small cracks (the simulator's true surface has gaps up to 0.65 mm
 /// between its trimmed pieces), but not the two sides of a fold, m.
@@ -293,6 +306,7 @@ pub fn detect_anatomy(
                     concha_center: center,
                     concha_radius_m: radius,
                     outward,
+                    concha_depth_m: face_h,
                 };
                 if face_h <= MAX_CONCHA_DEPTH_M {
                     return Ok(anatomy);

@@ -111,6 +111,7 @@ fn main() {
                 concha_center: t.entrance,
                 concha_radius_m: 0.0,
                 outward,
+                concha_depth_m: 0.0,
             };
             let m =
                 f2e_pipeline::evaluate::anatomy_metrics(&gt.truth, &gt_from_est, &a, None).unwrap();

@@ -207,6 +207,16 @@ pub fn reconstruct(
             plug.volume_m3 * 1e9
         ));
     }
+    if let Some(plug) = &plug
+        && plug.anatomy.concha_too_deep()
+    {
+        warnings.push(format!(
+            "the concha rim stands {:.1} mm above the detected canal entrance (a concha is at most {:.0} mm deep): \
+             the entrance was probably found deep in the canal and the plug reaches too far in; check it before printing",
+            plug.anatomy.concha_depth_m * 1e3,
+            f2e_earplug::anatomy::MAX_CONCHA_DEPTH_M * 1e3
+        ));
+    }
     let mould = if let Some(plug) = plug.as_ref().filter(|_| config.output.mould) {
         Some(
             timer
