@@ -164,7 +164,7 @@ fn shot_schedule(cfg: &SimConfig, duration_s: f64) -> Vec<(u32, f64)> {
     let last = cfg.frames - 1;
     (0..cfg.frames)
         .filter_map(|k| {
-            let mut t = k as f64 * period_s;
+            let mut t = k as f64 / c.frame_rate_hz;
             if c.frame_time_jitter_s > 0.0 {
                 let z: f64 = rng.sample(StandardNormal);
                 let dt = (z * c.frame_time_jitter_s).clamp(-0.4 * period_s, 0.4 * period_s);

@@ -221,10 +221,8 @@ pub fn evaluate_outputs(
         // the cameras see around the ear, not by their positions (the ATE's
         // alignment): a common tilt of the estimated cameras would misplace
         // a perfectly shaped ear by the tilt times the viewing distance.
-        let gt_from_est_scene = gt
-            .truth
-            .get("ear_center_in_world")
-            .and_then(vec3_of)
+        let ear_center = gt.truth.get("ear_center_in_world").and_then(vec3_of);
+        let gt_from_est_scene = ear_center
             .and_then(|c| {
                 f2e_eval::scene_alignment(&est, &gt.world_from_camera, &c, EAR_REGION_RADIUS_M)
             })
@@ -241,10 +239,7 @@ pub fn evaluate_outputs(
             .iter()
             .map(|(_, p)| est_from_gt * p.translation)
             .collect();
-        match (
-            &gt.surface,
-            gt.truth.get("ear_center_in_world").and_then(vec3_of),
-        ) {
+        match (&gt.surface, ear_center) {
             (Some(reference), Some(center)) => {
                 let ear_in_truth = ear.transformed(&gt_from_est_scene);
                 let mask = camera.map(|cam| {

@@ -5,9 +5,10 @@
 use super::config::{GicpCovariance, IcpConfig, IcpResult};
 use super::engine::{Objective, System, check_inputs, run};
 use crate::error::RegisterError;
-use f2e_geom::{KdTree, Mat3, NearestNeighbors, PointCloud, Se3, Vec3};
+use f2e_geom::{KdTree, LazyKdTree, Mat3, NearestNeighbors, PointCloud, Se3, Vec3};
 use nalgebra::Matrix3x6;
 use rayon::prelude::*;
+use std::sync::OnceLock;
 
 /// Per-point covariances from the `k` nearest neighbours in `index` (which
 /// indexes `cloud.points`), regularised to eigenvalues `(ε, 1, 1)`: the
@@ -117,9 +118,11 @@ pub fn gicp(
     config: &IcpConfig,
 ) -> Result<IcpResult, RegisterError> {
     check_inputs(source, target, guess_target_from_source, config)?;
-    let source_tree = KdTree::new(&source.points);
+    // The source's tree is built only if its covariances need neighbours.
+    let source_tree = OnceLock::new();
+    let source_index = LazyKdTree::new(&source.points, &source_tree);
     let target_tree = KdTree::new(&target.points);
-    let source_covs = covariances_for(source, &source_tree, config);
+    let source_covs = covariances_for(source, &source_index, config);
     let target_covs = covariances_for(target, &target_tree, config);
     gicp_with(
         source,
