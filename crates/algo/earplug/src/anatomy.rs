@@ -14,7 +14,9 @@
 //!    it is canal; the first slice that widens is the entrance (the canal
 //!    aperture); then circles fitted to slices across the canal give its
 //!    centreline (axis and entrance across it) and radius, as a scan often
-//!    sees only one wall and the centroids lean towards it;
+//!    sees only one wall and the centroids lean towards it; a track whose
+//!    concha would come out deeper than a concha is stopped at a bend of a
+//!    canal seen past it, and is tracked on from there to the aperture;
 //! 4. the concha: the rim height in 24 directions around the entrance (the
 //!    highest skin in each sector); a low quantile of those heights is the
 //!    faceplate level, and the skin below it connected to the canal (along
@@ -81,6 +83,15 @@ const SLICE_M: f64 = 1e-3;
 const CANAL_MAX_RADIUS_M: f64 = 8e-3;
 /// A slice wider than this factor times the canal radius is the entrance.
 const ENTRANCE_WIDENING: f64 = 1.45;
+/// Bends a canal track is followed past.
+const MAX_BENDS: usize = 2;
+/// ... whose axis turns by at most this much there, degrees.
+const MAX_BEND_TURN_DEG: f64 = 55.0;
+/// A canal tracked on past where a track stopped is the same canal when
+/// its radius is within this factor of the track's.
+const BEND_RADIUS_RATIO: f64 = 1.35;
+/// ... and it runs on as a tube for this long at least, m.
+const MIN_BEND_RUN_M: f64 = 3e-3;
 /// Slices skipped at the deep end (the canal's closing cap or ragged boundary).
 const SKIP_DEEP_SLICES: usize = 2;
 /// The canal axis runs from the entrance to the centreline this deep.
@@ -93,8 +104,8 @@ const MIN_CONCHA_DEPTH_M: f64 = 2.5e-3;
 /// (the simulator's range), and the detected entrance sits about 2 mm deep
 /// in the canal. A canal track that stops past a bend, deep in the canal,
 /// puts the faceplate higher (17.4 and 21.8 mm on the two such of 112
-/// reconstructed simulated ears, at most 14.3 mm on the others); the next
-/// track is preferred, m.
+/// reconstructed simulated ears, at most 14.3 mm on the others); the track
+/// is followed on past the bend, else the next track is preferred, m.
 pub const MAX_CONCHA_DEPTH_M: f64 = 16e-3;
 /// Skin pieces closer than this join the concha bowl: the seams of a surface
 /// soup and small cracks (the simulator's true surface has gaps up to 0.65 mm
@@ -193,9 +204,7 @@ pub fn canal_candidates(
         ));
     }
     let (center, outward) = rough_frame(ear, hint)?;
-    let near: Vec<usize> = (0..ear.vertices.len())
-        .filter(|&i| (ear.vertices[i] - center).norm() < SEARCH_RADIUS_M)
-        .collect();
+    let near = near_vertices(ear, &center);
     let points: Vec<Vec3> = near.iter().map(|&i| ear.vertices[i]).collect();
     // Multi-start: the deepest point under the rough outward is in the canal
     // only if the outward is close; under a tilted one it may be a crevice or
@@ -287,31 +296,63 @@ pub fn detect_anatomy(
 ) -> Result<EarAnatomy, EarplugError> {
     let CanalSearch {
         candidates,
+        center: search_center,
         outward,
-        ..
     } = canal_candidates(ear, hint)?;
+    let anatomy_of = |canal: &CanalCandidate| {
+        fit_concha(ear, canal, &outward, canal.deepest_vertex).map(|(center, radius, face_h)| {
+            EarAnatomy {
+                canal_entrance: canal.entrance,
+                canal_axis: canal.axis,
+                canal_radius_m: canal.radius_m,
+                canal_seen_depth_m: canal.seen_depth_m,
+                concha_center: center,
+                concha_radius_m: radius,
+                outward,
+                concha_depth_m: face_h,
+            }
+        })
+    };
+    let points: Vec<Vec3> = near_vertices(ear, &search_center)
+        .into_iter()
+        .map(|i| ear.vertices[i])
+        .collect();
     // The best track whose concha is no deeper than a concha can be; failing
     // that, the best whose concha fits at all.
     let mut concha_error = None;
     let mut too_deep = None;
-    for canal in candidates.iter().filter(|t| t.score.is_finite()) {
-        tracing::debug!(?canal, "canal track");
-        match fit_concha(ear, canal, &outward, canal.deepest_vertex) {
-            Ok((center, radius, face_h)) => {
-                let anatomy = EarAnatomy {
-                    canal_entrance: canal.entrance,
-                    canal_axis: canal.axis,
-                    canal_radius_m: canal.radius_m,
-                    canal_seen_depth_m: canal.seen_depth_m,
-                    concha_center: center,
-                    concha_radius_m: radius,
-                    outward,
-                    concha_depth_m: face_h,
-                };
-                if face_h <= MAX_CONCHA_DEPTH_M {
-                    return Ok(anatomy);
-                }
-                too_deep.get_or_insert((anatomy, face_h));
+    for inner in candidates.iter().filter(|t| t.score.is_finite()) {
+        tracing::debug!(?inner, "canal track");
+        // A track from a canal seen past its first bend may stop there,
+        // where slabs across the inner canal cut the outer one obliquely:
+        // the concha rim then lies deeper above it than a concha is. Tracked
+        // on from there along its axis, a canal of the same width that goes
+        // on opens into the concha at the aperture. (Not tried on every
+        // track: from the aperture of a reconstructed ear, the same test
+        // follows the concha wall as a tube on 15 of 32.)
+        let mut canal = *inner;
+        let mut result = anatomy_of(&canal);
+        for _ in 0..MAX_BENDS {
+            if !result.as_ref().is_ok_and(EarAnatomy::concha_too_deep) {
+                break;
+            }
+            let Some(outer) = outer_canal(&points, &canal, &search_center, &outward) else {
+                break;
+            };
+            let Ok(anatomy) = anatomy_of(&outer) else {
+                break;
+            };
+            tracing::debug!(
+                bend_mm = ?(canal.entrance * 1e3).as_slice(),
+                "the canal track stopped at a bend: tracked on to the aperture"
+            );
+            canal = outer;
+            result = Ok(anatomy);
+        }
+        match result {
+            Ok(anatomy) if !anatomy.concha_too_deep() => return Ok(anatomy),
+            Ok(anatomy) => {
+                too_deep.get_or_insert((anatomy, anatomy.concha_depth_m));
             }
             Err(e) => {
                 concha_error.get_or_insert(e);
@@ -328,6 +369,47 @@ pub fn detect_anatomy(
     Err(concha_error.unwrap_or_else(|| {
         EarplugError::AnatomyNotFound("no canal-like track near the ear centre".into())
     }))
+}
+
+/// The ear vertices within [`SEARCH_RADIUS_M`] of `center`.
+fn near_vertices(ear: &TriangleMesh, center: &Vec3) -> Vec<usize> {
+    (0..ear.vertices.len())
+        .filter(|&i| (ear.vertices[i] - center).norm() < SEARCH_RADIUS_M)
+        .collect()
+}
+
+/// The canal outward of where `inner` stopped, tracked on from there along
+/// its axis, when it is the same canal: a tube as wide (within
+/// [`BEND_RADIUS_RATIO`]) seen for [`MIN_BEND_RUN_M`] or more. `None` at
+/// the aperture, where the slabs open into the concha. The score and the
+/// deepest vertex stay the inner track's.
+fn outer_canal(
+    points: &[Vec3],
+    inner: &CanalCandidate,
+    center: &Vec3,
+    outward: &Vec3,
+) -> Option<CanalCandidate> {
+    let canal = fit_canal(points, &inner.entrance, &-inner.axis).ok()?;
+    let ratio = canal.radius_m / inner.radius_m;
+    let run = canal.seen_depth_m - SKIP_DEEP_SLICES as f64 * SLICE_M;
+    let turn_deg = canal
+        .axis
+        .dot(&inner.axis)
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees();
+    let plausible = canal_score(&canal, &inner.entrance, center, outward).is_finite()
+        && turn_deg <= MAX_BEND_TURN_DEG
+        && (1.0 / BEND_RADIUS_RATIO..=BEND_RADIUS_RATIO).contains(&ratio)
+        && run >= MIN_BEND_RUN_M;
+    plausible.then_some(CanalCandidate {
+        entrance: canal.entrance,
+        axis: canal.axis,
+        radius_m: canal.radius_m,
+        seen_depth_m: canal.seen_depth_m,
+        ring_coverage: canal.ring_coverage,
+        ..*inner
+    })
 }
 
 /// The rough outward and the directions tilted from it by [`SEED_TILTS_DEG`]
@@ -473,14 +555,15 @@ fn slab(points: &[Vec3], center: &Vec3, dir: &Vec3) -> Option<Slab> {
 /// Tracks the canal centreline from its deep end outward, one slab at a
 /// time, re-centring each slab on its centroid (so it follows bends), until
 /// the slab widens into the concha: that is the entrance. The axis is the
-/// direction from the entrance to the centreline 8 mm deeper.
+/// direction from the entrance to the centreline 8 mm deeper. The track
+/// starts at the centroid of the skin within 3 mm of `tip` along `outward`.
 fn fit_canal(points: &[Vec3], tip: &Vec3, outward: &Vec3) -> Result<Canal, EarplugError> {
     let deep: Vec<&Vec3> = points
         .iter()
         .filter(|p| {
             let rel = *p - tip;
             let h = rel.dot(outward);
-            h < 3e-3 && (rel - outward * h).norm() < CANAL_MAX_RADIUS_M
+            h.abs() < 3e-3 && (rel - outward * h).norm() < CANAL_MAX_RADIUS_M
         })
         .collect();
     let mut center = deep.iter().copied().sum::<Vec3>() / deep.len().max(1) as f64;

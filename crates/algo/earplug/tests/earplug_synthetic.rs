@@ -129,3 +129,33 @@ fn the_concha_of_a_soup_is_the_connected_ones() {
     );
     assert!((pieces.concha_center - connected.concha_center).norm() < 0.5e-3);
 }
+
+/// A canal seen to its end past a bend: a track from the deep end may stop
+/// at the bend, where slabs across the inner canal cut the outer one
+/// obliquely, and put the entrance 9 mm deep (the concha rim then lies
+/// deeper above it than a concha is). The detector tracks on from the bend
+/// to the aperture.
+#[test]
+fn a_canal_seen_past_its_bend_opens_at_the_aperture() {
+    let ear = common::synthetic_ear_bent(0.3e-3);
+    let a = detect_anatomy(&ear.mesh, None).unwrap();
+    let d = a.canal_entrance - ear.canal_entrance;
+    let along = d.dot(&ear.canal_axis);
+    let angle = a
+        .canal_axis
+        .dot(&ear.canal_axis)
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees();
+    eprintln!(
+        "{a:?}\nentrance {:.2} mm off ({along:+.4} along), axis {angle:.1} deg",
+        d.norm() * 1e3
+    );
+    assert!(
+        !a.concha_too_deep(),
+        "concha {:.1} mm deep",
+        a.concha_depth_m * 1e3
+    );
+    assert!(d.norm() < 3e-3, "entrance {:.2} mm off", d.norm() * 1e3);
+    assert!(angle < 20.0, "axis {angle:.1} deg off");
+}

@@ -54,9 +54,59 @@ fn tissue(p: &Vec3) -> f64 {
     skin.max(-canal)
 }
 
+/// Depth of the bent canal's bend past the entrance, m.
+pub const BEND_DEPTH_M: f64 = 0.012;
+
+/// The inner canal's direction past the bend: 56 degrees from the outer one.
+fn inner_axis() -> Vec3 {
+    Vec3::new(-0.9, 0.0, -1.0).normalize()
+}
+
+/// [`tissue`] with a canal bent at [`BEND_DEPTH_M`] and seen 12 mm beyond,
+/// to its cap, as a scan straight into a canal sees it.
+fn tissue_bent(p: &Vec3) -> f64 {
+    let e = 1e-5;
+    let h = height(p.x, p.y);
+    let gx = (height(p.x + e, p.y) - height(p.x - e, p.y)) / (2.0 * e);
+    let gy = (height(p.x, p.y + e) - height(p.x, p.y - e)) / (2.0 * e);
+    let skin = (p.z - h) / (1.0 + gx * gx + gy * gy).sqrt();
+    let a = entrance() - axis() * 0.004;
+    let bend = entrance() + axis() * BEND_DEPTH_M;
+    let end = bend + inner_axis() * 0.012;
+    let outer = f2e_earplug::primitives::capsule(p, &a, &bend, CANAL_R_M);
+    let inner = f2e_earplug::primitives::capsule(p, &bend, &end, CANAL_R_M);
+    skin.max(-outer.min(inner))
+}
+
 /// Builds the synthetic ear at `voxel_m` resolution.
 pub fn synthetic_ear(voxel_m: f64) -> SyntheticEar {
-    let lo = Vec3::new(-0.028, -0.028, -0.016);
+    synthetic_ear_of(voxel_m, tissue)
+}
+
+/// The synthetic ear with its canal bent (see [`tissue_bent`]); the
+/// landmarks are the outer canal's.
+pub fn synthetic_ear_bent(voxel_m: f64) -> SyntheticEar {
+    let mut ear = synthetic_ear_of(voxel_m, tissue_bent);
+    // The outer canal as a scan from outside sees it: its far wall only.
+    let (e, a) = (entrance(), axis());
+    let m = &ear.mesh;
+    let triangles = m
+        .triangles
+        .iter()
+        .copied()
+        .filter(|t| {
+            let c = t.iter().map(|&i| m.vertices[i as usize]).sum::<Vec3>() / 3.0;
+            let depth = (c - e).dot(&a);
+            !(depth > 0.001 && depth < BEND_DEPTH_M && c.y > 0.0)
+        })
+        .collect();
+    ear.mesh = TriangleMesh::new(ear.mesh.vertices.clone(), triangles);
+    compact(&mut ear.mesh);
+    ear
+}
+
+fn synthetic_ear_of(voxel_m: f64, tissue: fn(&Vec3) -> f64) -> SyntheticEar {
+    let lo = Vec3::new(-0.028, -0.028, -0.024);
     let hi = Vec3::new(0.028, 0.028, 0.02);
     let mut grid = SdfGrid::sample(&lo, &hi, voxel_m, 0, tissue).unwrap();
     let closed = grid.extract().unwrap();
