@@ -14,5 +14,7 @@ mod point_to_plane;
 
 pub use colored::{color_gradients, colored_icp, colored_icp_with};
 pub use config::{GicpCovariance, IcpConfig, IcpResult};
-pub use gicp::{covariances_for, covariances_from_normals, estimate_covariances, gicp, gicp_with};
+pub use gicp::{
+    Covariances, covariances_for, covariances_from_normals, estimate_covariances, gicp, gicp_with,
+};
 pub use point_to_plane::{icp_point_to_plane, icp_point_to_plane_with_index};

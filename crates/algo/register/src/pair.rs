@@ -6,12 +6,12 @@
 use crate::error::RegisterError;
 use crate::fpfh::{Fpfh, FpfhConfig, compute_fpfh};
 use crate::icp::{
-    IcpConfig, IcpResult, color_gradients, colored_icp_with, covariances_for, gicp_with,
-    icp_point_to_plane_with_index,
+    Covariances, IcpConfig, IcpResult, color_gradients, colored_icp_with, covariances_for,
+    gicp_with, icp_point_to_plane_with_index,
 };
 use crate::ransac::{GlobalResult, RansacConfig, ransac_fpfh};
 use f2e_geom::{
-    KdTree, LazyKdTree, Mat3, Mat6, NormalConfig, PointCloud, Se3, Vec3, estimate_normals_indexed,
+    KdTree, LazyKdTree, Mat6, NormalConfig, PointCloud, Se3, Vec3, estimate_normals_indexed,
     orient_normals_towards, voxel_downsample,
 };
 use std::sync::OnceLock;
@@ -113,7 +113,7 @@ impl Default for RegistrationConfig {
 struct Level {
     cloud: PointCloud,
     tree: OnceLock<KdTree>,
-    covariances: Option<Vec<Mat3>>,
+    covariances: Option<Covariances>,
     gradients: Option<Vec<Vec3>>,
 }
 

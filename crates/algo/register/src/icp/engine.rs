@@ -57,6 +57,46 @@ impl System {
         self
     }
 
+    /// Adds a 3-row residual `e` with Jacobian `J = [I, −p^]` (a point
+    /// `p` moved on the left) and weight matrix `m` (symmetric, weighted):
+    /// `JᵀmJ` to `H` (lower triangle) and `Jᵀm e` to `g`, written out:
+    /// with `B = −p^`, row `r` of `mB` is `p × m_r`, column `c` of `BᵀmB`
+    /// is `p × (mB)_c` and `Bᵀ(m e) = p × (m e)`; 66 products where the
+    /// 6x3 · 3x3 · 3x6 matrix product takes 162.
+    pub fn add_point_block(&mut self, m: &Mat3, p: &Vec3, e: &Vec3) {
+        let row = |r: usize| Vec3::new(m[(r, 0)], m[(r, 1)], m[(r, 2)]);
+        // mb[r] = row r of mB.
+        let mb = [p.cross(&row(0)), p.cross(&row(1)), p.cross(&row(2))];
+        let col = |c: usize| Vec3::new(mb[0][c], mb[1][c], mb[2][c]);
+        let (q0, q1, q2) = (p.cross(&col(0)), p.cross(&col(1)), p.cross(&col(2)));
+        let l = &mut self.lower;
+        // Rows 0-2: m (lower triangle).
+        l[0] += m[(0, 0)];
+        l[1] += m[(1, 0)];
+        l[2] += m[(1, 1)];
+        l[3] += m[(2, 0)];
+        l[4] += m[(2, 1)];
+        l[5] += m[(2, 2)];
+        // Rows 3-5: H[3 + r][c] = (Bᵀm)[r][c] = (mB)[c][r], then BᵀmB.
+        for (r, base) in [(0usize, 6usize), (1, 10), (2, 15)] {
+            l[base] += mb[0][r];
+            l[base + 1] += mb[1][r];
+            l[base + 2] += mb[2][r];
+        }
+        l[9] += q0[0];
+        l[13] += q0[1];
+        l[14] += q1[1];
+        l[18] += q0[2];
+        l[19] += q1[2];
+        l[20] += q2[2];
+        let me = m * e;
+        let pme = p.cross(&me);
+        for k in 0..3 {
+            self.g[k] += me[k];
+            self.g[3 + k] += pme[k];
+        }
+    }
+
     /// Adds one weighted residual with its Jacobian row: `w jᵀj` to `H`
     /// (its lower triangle, each entry `(w j_a) j_b` as the full outer
     /// product would have it), `w r j` to `g`.
@@ -515,6 +555,28 @@ fn evaluate(
 mod tests {
     use super::*;
     use f2e_geom::KdTree;
+
+    #[test]
+    fn a_point_block_adds_what_the_matrix_product_adds() {
+        let m0 = nalgebra::Matrix3::new(2.0, 0.3, -0.4, 0.3, 1.5, 0.2, -0.4, 0.2, 0.9);
+        let (p, e) = (Vec3::new(0.01, -0.02, 0.25), Vec3::new(1e-3, -2e-3, 5e-4));
+        let mut s = System::zero();
+        s.add_point_block(&m0, &p, &e);
+        s.add_point_block(&m0, &p, &e);
+        let mut jac = nalgebra::Matrix3x6::zeros();
+        jac.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&Mat3::identity());
+        jac.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(-f2e_geom::lie::hat(&p)));
+        let h = jac.transpose() * m0 * jac * 2.0;
+        let g = jac.transpose() * m0 * e * 2.0;
+        assert!(
+            (s.hessian() - h).abs().max() < 1e-12,
+            "{} vs {h}",
+            s.hessian()
+        );
+        assert!((s.g - g).abs().max() < 1e-15, "{} vs {g}", s.g);
+    }
 
     /// A wavy sheet with its analytic normals, seen from `target_from_source`.
     fn sheet(target_from_source: &Se3, step_m: f64) -> PointCloud {

@@ -6,9 +6,60 @@ use super::config::{GicpCovariance, IcpConfig, IcpResult};
 use super::engine::{Objective, System, check_inputs, run};
 use crate::error::RegisterError;
 use f2e_geom::{KdTree, LazyKdTree, Mat3, NearestNeighbors, PointCloud, Se3, Vec3};
-use nalgebra::Matrix3x6;
 use rayon::prelude::*;
 use std::sync::OnceLock;
+
+/// The covariances of a cloud's points for generalized ICP, m².
+#[derive(Clone, Debug, PartialEq)]
+pub enum Covariances {
+    /// Any symmetric positive-definite covariance per point.
+    Full(Vec<Mat3>),
+    /// Flat discs `(I − (1 − ε) n nᵀ) · 1e-6` (eigenvalues `(ε, 1, 1)` mm²)
+    /// given by their unit thin axes `n`: what both estimators here give.
+    /// Two discs' combined covariance is inverted in closed form, a third
+    /// of the work of a general 3x3 inverse of `C_q + R C_p Rᵀ`.
+    Discs {
+        /// Unit thin axis per point.
+        normals: Vec<Vec3>,
+        /// Thin-axis variance relative to the disc's (ε).
+        epsilon: f64,
+    },
+}
+
+/// The metric scale of a disc covariance: 1 mm²; only ratios matter in the cost.
+const DISC_SCALE_M2: f64 = 1e-6;
+
+impl Covariances {
+    /// Number of points covered.
+    pub fn len(&self) -> usize {
+        match self {
+            Self::Full(c) => c.len(),
+            Self::Discs { normals, .. } => normals.len(),
+        }
+    }
+
+    /// Whether no point is covered.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The covariance of point `i` as a matrix, m².
+    pub fn matrix(&self, i: usize) -> Mat3 {
+        match self {
+            Self::Full(c) => c[i],
+            Self::Discs { normals, epsilon } => disc(&normals[i], *epsilon),
+        }
+    }
+
+    /// Every point's covariance as a matrix, m².
+    pub fn to_matrices(&self) -> Vec<Mat3> {
+        (0..self.len()).map(|i| self.matrix(i)).collect()
+    }
+}
+
+fn disc(n: &Vec3, epsilon: f64) -> Mat3 {
+    (Mat3::identity() - n * n.transpose() * (1.0 - epsilon)) * DISC_SCALE_M2
+}
 
 /// Per-point covariances from the `k` nearest neighbours in `index` (which
 /// indexes `cloud.points`), regularised to eigenvalues `(ε, 1, 1)`: the
@@ -19,13 +70,27 @@ pub fn estimate_covariances(
     k: usize,
     epsilon: f64,
 ) -> Vec<Mat3> {
-    cloud
+    match estimate_discs(cloud, index, k, epsilon) {
+        Covariances::Discs { normals, epsilon } => covariances_from_normals(&normals, epsilon),
+        full => full.to_matrices(),
+    }
+}
+
+/// [`estimate_covariances`] as discs. A point with fewer than 3 neighbours
+/// has no plane; it gets `ε I` (the whole set is then [`Covariances::Full`]).
+fn estimate_discs(
+    cloud: &PointCloud,
+    index: &impl NearestNeighbors,
+    k: usize,
+    epsilon: f64,
+) -> Covariances {
+    let axes: Vec<Option<Vec3>> = cloud
         .points
         .par_iter()
         .map_init(Vec::new, |nbrs, p| {
             index.knn(p, k, nbrs);
             if nbrs.len() < 3 {
-                return Mat3::identity() * epsilon;
+                return None;
             }
             let n = nbrs.len() as f64;
             let mean = nbrs.iter().map(|nb| cloud.points[nb.index]).sum::<Vec3>() / n;
@@ -41,23 +106,28 @@ pub fn estimate_covariances(
                     imin = i;
                 }
             }
-            let mut values = Vec3::repeat(1.0);
-            values[imin] = epsilon;
-            let v = eig.eigenvectors;
-            // Metric scale: the disc is 1 mm² wide; only ratios matter in the cost.
-            v * Mat3::from_diagonal(&values) * v.transpose() * 1e-6
+            Some(eig.eigenvectors.column(imin).normalize())
         })
-        .collect()
+        .collect();
+    if axes.iter().all(Option::is_some) {
+        Covariances::Discs {
+            normals: axes.into_iter().flatten().collect(),
+            epsilon,
+        }
+    } else {
+        Covariances::Full(
+            axes.iter()
+                .map(|a| a.map_or(Mat3::identity() * epsilon, |n| disc(&n, epsilon)))
+                .collect(),
+        )
+    }
 }
 
 /// The covariances [`estimate_covariances`] gives, with the disc's thin axis
 /// along each given unit normal instead of a fitted one:
 /// `(I − (1 − ε) n nᵀ) · 1e-6`.
 pub fn covariances_from_normals(normals: &[Vec3], epsilon: f64) -> Vec<Mat3> {
-    normals
-        .iter()
-        .map(|n| (Mat3::identity() - n * n.transpose() * (1.0 - epsilon)) * 1e-6)
-        .collect()
+    normals.iter().map(|n| disc(n, epsilon)).collect()
 }
 
 /// The covariances of `cloud` as `config.gicp_covariance` says: from its
@@ -67,19 +137,45 @@ pub fn covariances_for(
     cloud: &PointCloud,
     index: &impl NearestNeighbors,
     config: &IcpConfig,
-) -> Vec<Mat3> {
+) -> Covariances {
     match (&cloud.normals, config.gicp_covariance) {
-        (Some(normals), GicpCovariance::Normals) => {
-            covariances_from_normals(normals, config.gicp_epsilon)
-        }
-        _ => estimate_covariances(cloud, index, config.gicp_num_neighbors, config.gicp_epsilon),
+        (Some(normals), GicpCovariance::Normals) => Covariances::Discs {
+            normals: normals.clone(),
+            epsilon: config.gicp_epsilon,
+        },
+        _ => estimate_discs(cloud, index, config.gicp_num_neighbors, config.gicp_epsilon),
     }
+}
+
+/// The inverse of the combined covariance of two discs with unit thin axes
+/// `a` and `b` and thin-axis ratio `epsilon`:
+/// `C = s (2I − k (a aᵀ + b bᵀ))`, `k = 1 − ε`, `s` = [`DISC_SCALE_M2`].
+/// By Woodbury with `U = [a b]`:
+/// `C⁻¹ = (½ I − ¼ U G⁻¹ Uᵀ) / s`, `G = −I/k + ½ UᵀU`.
+/// `None` when `C` is singular (ε = 0 and parallel axes).
+fn disc_pair_information(a: &Vec3, b: &Vec3, epsilon: f64) -> Option<Mat3> {
+    let k = 1.0 - epsilon;
+    if k <= 0.0 {
+        // Round discs: C = 2 s I... or worse; a general inverse handles it.
+        return (disc(a, epsilon) + disc(b, epsilon)).try_inverse();
+    }
+    let c = a.dot(b);
+    let (d, e) = (0.5 - 1.0 / k, 0.5 * c);
+    let det = d * d - e * e;
+    if !(det > 1e-12) {
+        return None;
+    }
+    // U G⁻¹ Uᵀ = (d (a aᵀ + b bᵀ) − e (a bᵀ + b aᵀ)) / det.
+    let f = 0.25 / det;
+    let ab = a * b.transpose();
+    let ugu = (a * a.transpose() + b * b.transpose()) * (d * f) - (ab + ab.transpose()) * (e * f);
+    Some((Mat3::identity() * 0.5 - ugu) / DISC_SCALE_M2)
 }
 
 struct Gicp<'a> {
     target_points: &'a [Vec3],
-    source_covs: &'a [Mat3],
-    target_covs: &'a [Mat3],
+    source_covs: &'a Covariances,
+    target_covs: &'a Covariances,
 }
 
 impl Objective for Gicp<'_> {
@@ -93,18 +189,25 @@ impl Objective for Gicp<'_> {
         s: &mut System,
     ) {
         let e = pa - self.target_points[j];
-        let c = self.target_covs[j] + rotation * self.source_covs[i] * rotation.transpose();
-        let Some(m) = c.try_inverse() else { return };
-        // d(exp(δ) p')/dδ = [I, −p'^]
-        let mut jac = Matrix3x6::zeros();
-        jac.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&Mat3::identity());
-        jac.fixed_view_mut::<3, 3>(0, 3)
-            .copy_from(&(-f2e_geom::lie::hat(pa)));
+        let m = match (self.source_covs, self.target_covs) {
+            (
+                Covariances::Discs {
+                    normals: ns,
+                    epsilon,
+                },
+                Covariances::Discs {
+                    normals: nt,
+                    epsilon: et,
+                },
+            ) if epsilon == et => disc_pair_information(&nt[j], &(rotation * ns[i]), *epsilon),
+            (source, target) => (target.matrix(j)
+                + rotation * source.matrix(i) * rotation.transpose())
+            .try_inverse(),
+        };
+        let Some(m) = m else { return };
+        // d(exp(δ) p')/dδ = [I, −p'^].
         let w = config.kernel.weight(e.norm());
-        let jt_m = jac.transpose() * m;
-        s.h += w * jt_m * jac;
-        s.g += w * (jt_m * e);
+        s.add_point_block(&(m * w), pa, &e);
     }
 }
 
@@ -138,9 +241,9 @@ pub fn gicp(
 /// [`gicp`] with precomputed covariances and target index.
 pub fn gicp_with(
     source: &PointCloud,
-    source_covs: &[Mat3],
+    source_covs: &Covariances,
     target: &PointCloud,
-    target_covs: &[Mat3],
+    target_covs: &Covariances,
     target_index: &impl NearestNeighbors,
     guess_target_from_source: &Se3,
     config: &IcpConfig,
@@ -213,6 +316,114 @@ mod tests {
         assert!(
             (e[0] - 1e-3).abs() < 1e-12 && (e[1] - 1.0).abs() < 1e-12 && (e[2] - 1.0).abs() < 1e-12
         );
+    }
+
+    #[test]
+    fn the_closed_form_disc_pair_information_is_the_inverse() {
+        let mut rand = f2e_geom::testing::lcg(7);
+        let mut unit = || {
+            Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5)
+                .try_normalize(1e-9)
+                .unwrap_or(Vec3::z())
+        };
+        for epsilon in [1e-3, 0.05, 0.5] {
+            for _ in 0..200 {
+                let (a, b) = (unit(), unit());
+                let m = disc_pair_information(&a, &b, epsilon).unwrap();
+                let c = disc(&a, epsilon) + disc(&b, epsilon);
+                let err = (c * m - Mat3::identity()).abs().max();
+                assert!(err < 1e-9, "eps {epsilon}: |CM - I| = {err}");
+            }
+            // Parallel and anti-parallel axes: the thinnest combined disc.
+            let a = unit();
+            for b in [a, -a] {
+                let m = disc_pair_information(&a, &b, epsilon).unwrap();
+                let c = disc(&a, epsilon) + disc(&b, epsilon);
+                assert!((c * m - Mat3::identity()).abs().max() < 1e-9);
+            }
+        }
+        // Flat discs with one axis: C is singular, and said to be.
+        let a = unit();
+        assert!(disc_pair_information(&a, &a, 0.0).is_none());
+    }
+
+    #[test]
+    fn discs_and_their_matrices_give_the_same_registration() {
+        // The closed form and the general inverse are the same cost (on a
+        // bumpy 40 mm patch, which pins every degree of freedom).
+        let mut points = Vec::new();
+        for i in 0..40 {
+            for j in 0..40 {
+                let (x, y) = (i as f64 * 1e-3, j as f64 * 1e-3);
+                points.push(Vec3::new(
+                    x,
+                    y,
+                    0.2 + 0.003 * (x / 0.004).sin() * (y / 0.005).cos(),
+                ));
+            }
+        }
+        let cloud = PointCloud::from_points(points);
+        let tree = KdTree::new(&cloud.points);
+        let Covariances::Discs { normals, epsilon } = estimate_discs(&cloud, &tree, 12, 1e-3)
+        else {
+            panic!("a smooth surface has a disc everywhere");
+        };
+        let discs = Covariances::Discs {
+            normals: normals.clone(),
+            epsilon,
+        };
+        let full = Covariances::Full(covariances_from_normals(&normals, epsilon));
+        let mut cloud = cloud;
+        cloud.normals = Some(normals.clone());
+        let source_from_target =
+            Se3::exp(&Vec6::new(0.0005, -0.0003, 0.0004, 0.004, -0.003, 0.002));
+        let source = PointCloud::from_points(
+            cloud
+                .points
+                .iter()
+                .map(|p| source_from_target.transform_point(p))
+                .collect(),
+        );
+        let source_discs = Covariances::Discs {
+            normals: normals
+                .iter()
+                .map(|n| source_from_target.rotation.matrix() * n)
+                .collect(),
+            epsilon,
+        };
+        let source_full = Covariances::Full(source_discs.to_matrices());
+        let config = IcpConfig {
+            max_correspondence_distance_m: 0.005,
+            max_iterations: 100,
+            ..IcpConfig::default()
+        };
+        let a = gicp_with(
+            &source,
+            &source_discs,
+            &cloud,
+            &discs,
+            &tree,
+            &Se3::identity(),
+            &config,
+        )
+        .unwrap();
+        let b = gicp_with(
+            &source,
+            &source_full,
+            &cloud,
+            &full,
+            &tree,
+            &Se3::identity(),
+            &config,
+        )
+        .unwrap();
+        let diff = (a.target_from_source.inverse() * b.target_from_source)
+            .log()
+            .norm();
+        assert!(diff < 1e-9, "{diff}");
+        assert_eq!(a.iterations, b.iterations);
+        let err = (a.target_from_source * source_from_target).log().norm();
+        assert!(err < 1e-6, "recovered to {err}: {a:?}");
     }
 
     #[test]
