@@ -12,7 +12,12 @@ tree; ours build a grid, or a k-d tree where the cloud does not suit one).
 Our ICP result carries the 6x6 information matrix a pose-graph edge needs;
 Open3D's `registration_icp` does not, so the table also times Open3D's ICP
 followed by `get_information_matrix_from_point_clouds` (what its multiway
-registration does per edge) as "ICP + information matrix".
+registration does per edge) as "ICP + information matrix". Generalized
+ICP from the same RANSAC result: Open3D's `registration_generalized_icp`
+builds its covariances from the normals (eigenvalues (ε, 1, 1), ε = 1e-3)
+inside the timed call, as ours does in the pipeline's default
+(`gicp_covariance = "normals"`); ours with covariances fitted to 20
+neighbours (Segal's) is timed too, with no Open3D counterpart.
 """
 import json
 import pathlib
@@ -57,8 +62,12 @@ def main():
         truth = np.array(pair["truth"])
         # Same timing as ours: with params["repeat"] = N, each stage's time is
         # the fastest of N runs; accuracy is that of the first run.
-        times = [float("inf")] * 4
+        times = [float("inf")] * 5
         first = None
+        eps = p.get("gicp_epsilon", 1e-3)
+        criteria = reg.ICPConvergenceCriteria(relative_fitness=p.get("icp_relative_fitness", 1e-6),
+                                              relative_rmse=p.get("icp_relative_rmse", 1e-6),
+                                              max_iteration=p["icp_max_iterations"])
         for _ in range(p.get("repeat", 1)):
             t0 = time.perf_counter()
             param = o3d.geometry.KDTreeSearchParamHybrid(radius=p["fpfh_radius_m"], max_nn=p["fpfh_max_nn"])
@@ -83,13 +92,22 @@ def main():
             reg.get_information_matrix_from_point_clouds(
                 src, tgt, p["icp_max_correspondence_distance_m"], icp.transformation)
             t4 = time.perf_counter()
-            times = [min(a, b) for a, b in zip(times, [t1 - t0, t2 - t1, t3 - t2, t4 - t2])]
-            first = first or (g, icp)
-        g, icp = first
+            # Generalized ICP: with no covariances given, Open3D builds them
+            # from the normals, inside this call.
+            gicp = reg.registration_generalized_icp(
+                src, tgt, p["icp_max_correspondence_distance_m"], g.transformation,
+                reg.TransformationEstimationForGeneralizedICP(eps), criteria)
+            t5 = time.perf_counter()
+            times = [min(a, b) for a, b in zip(times, [t1 - t0, t2 - t1, t3 - t2, t4 - t2, t5 - t4])]
+            first = first or (g, icp, gicp)
+        g, icp, gicp = first
         gd, gm = err(g.transformation, truth)
         rd, rm = err(icp.transformation, truth)
+        grd, grm = err(gicp.transformation, truth)
         o3d_rows.append({"fpfh_s": times[0], "ransac_s": times[1], "icp_s": times[2], "icp_info_s": times[3],
-                         "global_rot_deg": gd, "global_trans_mm": gm, "rot_deg": rd, "trans_mm": rm})
+                         "gicp_normals_s": times[4],
+                         "global_rot_deg": gd, "global_trans_mm": gm, "rot_deg": rd, "trans_mm": rm,
+                         "gicp_normals_rot_deg": grd, "gicp_normals_trans_mm": grm})
     # Rounds: run.sh alternates ours (`register_eval time`) and this script;
     # each side keeps, per pair and stage, its fastest time over the rounds.
     saved = d / "open3d.json"
@@ -98,22 +116,32 @@ def main():
         before = json.loads(saved.read_text())
         rounds = before["rounds"] + 1
         for row, old in zip(o3d_rows, before["rows"]):
-            for key in ("fpfh_s", "ransac_s", "icp_s", "icp_info_s"):
+            for key in ("fpfh_s", "ransac_s", "icp_s", "icp_info_s", "gicp_normals_s"):
+                if key not in old:
+                    continue
                 row[key] = min(row[key], old[key])
     saved.write_text(json.dumps({"rounds": rounds, "rows": o3d_rows}))
     ours_rows = [q["ours"] for q in ours["pairs"]]
     n = len(ours_rows)
 
-    def success(rows):
-        return sum(1 for r in rows if r["rot_deg"] < 1.0 and r["trans_mm"] < 2.0) / max(n, 1)
+    def success(rows, prefix=""):
+        return sum(1 for r in rows
+                   if r[prefix + "rot_deg"] < 1.0 and r[prefix + "trans_mm"] < 2.0) / max(n, 1)
 
     print(f"{n} pairs, {len(cache)} clouds, ~{np.mean([len(c.points) for c in cache.values()]):.0f} points each, "
           f"our threads: {p['threads']}, open3d {o3d.__version__}, fastest of {p.get('repeat', 1)} run(s) per stage "
           f"in each of {rounds} round(s) per side, alternating")
     print("| stage | ours ms/pair | Open3D ms/pair | speed-up |")
     print("| --- | --- | --- | --- |")
-    for key, name in [("fpfh_s", "FPFH (2 clouds)"), ("ransac_s", "matching + RANSAC"), ("icp_s", "ICP point-to-plane")]:
+    for key, name in [("fpfh_s", "FPFH (2 clouds)"), ("ransac_s", "matching + RANSAC"), ("icp_s", "ICP point-to-plane"),
+                      ("gicp_normals_s", "GICP (covariances from normals, built inside)"),
+                      ("gicp_s", "GICP (covariances of 20 neighbours, ours only)")]:
+        if key not in ours_rows[0]:
+            continue
         a = np.mean([r[key] for r in ours_rows]) * 1e3
+        if key not in o3d_rows[0]:
+            print(f"| {name} | {a:.1f} | | |")
+            continue
         b = np.mean([r[key] for r in o3d_rows]) * 1e3
         print(f"| {name} | {a:.1f} | {b:.1f} | {b / a:.2f}x |")
     # Ours: the ICP time already includes the information matrix.
@@ -135,6 +163,15 @@ def main():
         md, pd = stats(rows, "rot_deg")
         mm, pm = stats(rows, "trans_mm")
         print(f"| {name} | {100 * success(rows):.1f} % | {gd:.3f} / {gm:.3f} | {md:.4f} / {mm:.4f} | {pd:.4f} / {pm:.4f} |")
+    for prefix, what in [("gicp_normals_", "GICP, normals"), ("gicp_", "GICP, 20 neighbours")]:
+        if prefix + "rot_deg" not in ours_rows[0]:
+            continue
+        for name, rows in [("ours", ours_rows), ("Open3D", o3d_rows)]:
+            if prefix + "rot_deg" not in rows[0]:
+                continue
+            md, pd = stats(rows, prefix + "rot_deg")
+            mm, pm = stats(rows, prefix + "trans_mm")
+            print(f"| {name}, {what} | {100 * success(rows, prefix):.1f} % | | {md:.4f} / {mm:.4f} | {pd:.4f} / {pm:.4f} |")
 
 
 if __name__ == "__main__":

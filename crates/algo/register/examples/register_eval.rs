@@ -215,15 +215,38 @@ fn bench_params() -> (FpfhConfig, RansacConfig, IcpConfig) {
 /// machine out of the numbers. Each stage builds the indices it needs, as
 /// Open3D's do: FPFH its neighbourhood search, RANSAC the target index of
 /// its final evaluation, ICP its correspondence search.
-fn time_pair(
-    src: &PointCloud,
-    tgt: &PointCloud,
-    seed: u64,
-    repeat: usize,
-) -> ([f64; 3], GlobalResult, icp::IcpResult) {
+/// Generalized ICP as Open3D's `registration_generalized_icp` runs it
+/// (covariances of the 20 nearest neighbours, ε = 1e-3, no kernel) with
+/// the bench's stopping rule, or with covariances from the normals (what
+/// the pipeline uses; Open3D is given the same covariances).
+fn bench_gicp(normals: bool) -> IcpConfig {
+    IcpConfig {
+        gicp_covariance: if normals {
+            GicpCovariance::Normals
+        } else {
+            GicpCovariance::Neighbors
+        },
+        gicp_num_neighbors: 20,
+        gicp_epsilon: 1e-3,
+        ..bench_params().2
+    }
+}
+
+/// The stages of one pair timed by [`time_pair`].
+const STAGES: [&str; 5] = ["fpfh_s", "ransac_s", "icp_s", "gicp_s", "gicp_normals_s"];
+
+/// What one timed pair gives: the global result and each local one.
+struct PairRun {
+    global: GlobalResult,
+    icp: icp::IcpResult,
+    gicp: icp::IcpResult,
+    gicp_normals: icp::IcpResult,
+}
+
+fn time_pair(src: &PointCloud, tgt: &PointCloud, seed: u64, repeat: usize) -> ([f64; 5], PairRun) {
     let (fpfh_cfg, ransac_cfg, icp_cfg) = bench_params();
     let ransac_cfg = RansacConfig { seed, ..ransac_cfg };
-    let mut times = [f64::INFINITY; 3];
+    let mut times = [f64::INFINITY; 5];
     let mut run = None;
     for _ in 0..repeat.max(1) {
         let t0 = Instant::now();
@@ -234,13 +257,24 @@ fn time_pair(
         let t2 = Instant::now();
         let icp = icp_point_to_plane(src, tgt, &g.target_from_source, &icp_cfg).unwrap();
         let t3 = Instant::now();
-        for (best, t) in times.iter_mut().zip([t1 - t0, t2 - t1, t3 - t2]) {
+        let gicp = icp::gicp(src, tgt, &g.target_from_source, &bench_gicp(false)).unwrap();
+        let t4 = Instant::now();
+        let gicp_normals = icp::gicp(src, tgt, &g.target_from_source, &bench_gicp(true)).unwrap();
+        let t5 = Instant::now();
+        for (best, t) in times
+            .iter_mut()
+            .zip([t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4])
+        {
             *best = best.min(t.as_secs_f64());
         }
-        run = Some((g, icp));
+        run = Some(PairRun {
+            global: g,
+            icp,
+            gicp,
+            gicp_normals,
+        });
     }
-    let (g, icp) = run.unwrap();
-    (times, g, icp)
+    (times, run.unwrap())
 }
 
 /// Times the pairs of an `export` DIR again (`time DIR [--repeat N]`) and
@@ -256,13 +290,13 @@ fn time_again(args: &[String]) {
     let mut cache = std::collections::HashMap::new();
     for pair in ours["pairs"].as_array_mut().unwrap() {
         let (s, t) = load_pair(&dir, pair, &mut cache);
-        let (times, g, _) = time_pair(&cache[&s], &cache[&t], s as u64, repeat);
+        let (times, run) = time_pair(&cache[&s], &cache[&t], s as u64, repeat);
         // Same clouds, same seed: the same result as the export's.
         assert_eq!(
             pair["ours"]["ransac_iterations"].as_u64(),
-            Some(g.iterations as u64)
+            Some(run.global.iterations as u64)
         );
-        for (key, t) in ["fpfh_s", "ransac_s", "icp_s"].iter().zip(times) {
+        for (key, t) in STAGES.iter().zip(times) {
             let old = pair["ours"][*key].as_f64().unwrap_or(f64::INFINITY);
             pair["ours"][*key] = serde_json::json!(old.min(t));
         }
@@ -313,10 +347,18 @@ fn export(args: &[String]) {
         let t = s + gap;
         let truth = poses[t].inverse() * poses[s];
         let (src, tgt) = (&clouds[s], &clouds[t]);
-        let (times, g, icp) = time_pair(src, tgt, s as u64, repeat);
-        let [fpfh_s, ransac_s, icp_s] = times;
+        let (times, run) = time_pair(src, tgt, s as u64, repeat);
+        let PairRun {
+            global: g,
+            icp,
+            gicp,
+            gicp_normals,
+        } = run;
+        let [fpfh_s, ransac_s, icp_s, gicp_s, gicp_normals_s] = times;
         let (gd, gm) = error(&g.target_from_source, &truth);
         let (d, m) = error(&icp.target_from_source, &truth);
+        let (gicp_d, gicp_m) = error(&gicp.target_from_source, &truth);
+        let (gicpn_d, gicpn_m) = error(&gicp_normals.target_from_source, &truth);
         let mt = truth.matrix();
         let mg = g.target_from_source.matrix();
         eprintln!(
@@ -337,6 +379,10 @@ fn export(args: &[String]) {
                 "ransac_iterations": g.iterations, "icp_iterations": icp.iterations,
                 "global_rot_deg": gd, "global_trans_mm": gm, "rot_deg": d, "trans_mm": m,
                 "fitness": icp.fitness, "rmse_m": icp.rmse_m,
+                "gicp_s": gicp_s, "gicp_iterations": gicp.iterations,
+                "gicp_rot_deg": gicp_d, "gicp_trans_mm": gicp_m,
+                "gicp_normals_s": gicp_normals_s, "gicp_normals_iterations": gicp_normals.iterations,
+                "gicp_normals_rot_deg": gicpn_d, "gicp_normals_trans_mm": gicpn_m,
             }
         }));
     }
@@ -349,6 +395,7 @@ fn export(args: &[String]) {
             "edge_length_ratio": ransac_cfg.checkers.edge_length_ratio, "distance_check_m": ransac_cfg.checkers.distance_m,
             "icp_max_correspondence_distance_m": icp_cfg.max_correspondence_distance_m, "icp_max_iterations": icp_cfg.max_iterations,
             "icp_relative_fitness": icp_cfg.relative_fitness, "icp_relative_rmse": icp_cfg.relative_rmse_m,
+            "gicp_epsilon": bench_gicp(false).gicp_epsilon, "gicp_num_neighbors": bench_gicp(false).gicp_num_neighbors,
             "threads": rayon::current_num_threads(), "repeat": repeat,
         },
         "pairs": pairs,

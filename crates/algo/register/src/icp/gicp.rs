@@ -99,14 +99,9 @@ fn estimate_discs(
                 let d = cloud.points[nb.index] - mean;
                 cov += d * d.transpose();
             }
-            let eig = nalgebra::SymmetricEigen::new(cov / n);
-            let mut imin = 0;
-            for i in 1..3 {
-                if eig.eigenvalues[i] < eig.eigenvalues[imin] {
-                    imin = i;
-                }
-            }
-            Some(eig.eigenvectors.column(imin).normalize())
+            // The closed-form eigenvector of the normal fit (an iterative
+            // eigensolver made the whole estimate 4x slower).
+            Some(f2e_geom::normals::smallest_eigenvector(&(cov / n)).0)
         })
         .collect();
     if axes.iter().all(Option::is_some) {
