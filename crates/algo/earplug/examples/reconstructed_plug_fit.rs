@@ -5,7 +5,7 @@
 //! true skin is from where the allowance puts its contact surface.
 //!
 //! ```sh
-//! cargo run --release -p f2e_earplug --example reconstructed_plug_fit -- BATCH_OUT DATASET
+//! cargo run --release -p f2e_earplug --example reconstructed_plug_fit -- BATCH_OUT DATASET [--where]
 //! ```
 //!
 //! Each plug is placed in the true frame as `fit2ear eval` places it
@@ -38,6 +38,8 @@ fn main() {
         std::path::PathBuf::from(&args[0]),
         std::path::PathBuf::from(&args[1]),
     );
+    // --where: also print where each plug's worst contact vertex is.
+    let show_where = args.iter().any(|a| a == "--where");
     let mut names: Vec<String> = std::fs::read_dir(&out)
         .unwrap()
         .filter_map(|e| e.ok())
@@ -102,6 +104,29 @@ fn main() {
             .filter(|(m, _)| (m + fit_m).abs() <= CONTACT_BAND_M)
             .map(|(_, t)| (t + fit_m).abs())
             .collect();
+        if show_where {
+            let lm = &ear.scene.landmarks;
+            if let Some((err, v)) = d
+                .iter()
+                .zip(&plug.vertices)
+                .filter(|((m, _), _)| (m + fit_m).abs() <= CONTACT_BAND_M)
+                .map(|((_, t), v)| ((t + fit_m).abs(), *v))
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+            {
+                let rel = v - lm.canal_entrance;
+                eprintln!(
+                    "{name}: worst contact {:.2} mm at {:+.1} mm along the canal, {:.1} off, {:+.1} mm outward of the ear centre, in tissue {} xyz {} {} {}",
+                    err * 1e3,
+                    rel.dot(&lm.canal_axis) * 1e3,
+                    (rel - lm.canal_axis * rel.dot(&lm.canal_axis)).norm() * 1e3,
+                    (v - lm.ear_center).dot(&lm.ear_outward) * 1e3,
+                    ear.in_tissue(&v),
+                    v.x,
+                    v.y,
+                    v.z
+                );
+            }
+        }
         contact.sort_by(f64::total_cmp);
         let q = |x: f64| contact[((contact.len() - 1) as f64 * x).round() as usize];
         let beyond: Vec<f64> = d.iter().map(|(_, t)| -t - fit_m).collect();

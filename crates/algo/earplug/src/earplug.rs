@@ -218,9 +218,19 @@ pub struct VentBore {
     pub radius_m: f64,
 }
 
+/// Skin nearer than this share of the exact skin band to a point of the
+/// canal leaves the canal's wide bound in force there (see
+/// `PlugLayout::unseen_canal`; beyond the band the skin distance is known
+/// only as a side or as the band's width).
+const UNSEEN_NEAR_BAND: f64 = 0.5;
+/// Over this much more of the band the bound narrows to the measured canal.
+const UNSEEN_RAMP_BAND: f64 = 0.4;
+
 /// The geometric pieces of the plug, derived once from anatomy and config.
 struct PlugLayout {
     fit_m: f64,
+    /// Width of the band around the skin where its distance is exact, m.
+    band_m: f64,
     face_point: Vec3,
     outward: Vec3,
     concha_bottom: Vec3,
@@ -275,6 +285,7 @@ impl PlugLayout {
         });
         Self {
             fit_m: config.fit_allowance_m,
+            band_m: skin_band_m(config),
             face_point,
             outward: n,
             concha_bottom,
@@ -347,8 +358,34 @@ impl PlugLayout {
         if shape > SHORTCUT_VOXELS * voxel_m || skin_sd.is_nan() {
             shape
         } else {
-            shape.max(-(skin_sd + self.fit_m))
+            shape
+                .max(-(skin_sd + self.fit_m))
+                .max(self.unseen_canal(p, skin_sd))
         }
+    }
+
+    /// The canal's bound where no skin was seen nearby: past the entrance,
+    /// the canal part fills out to the measured canal (radius plus
+    /// allowance) and no wider where the nearest skin is farther than
+    /// [`UNSEEN_NEAR_BAND`] + [`UNSEEN_RAMP_BAND`] of the skin band, and
+    /// to the wide bound (which lets the skin shape an oval canal) where
+    /// skin is within [`UNSEEN_NEAR_BAND`] of it, linearly between. Where a
+    /// ring of canal wall went unseen the wide bound let the plug fill the
+    /// hole out to it, 1.3 mm into the true canal wall on one reconstructed
+    /// simulated ear. Continuous: the constraint fades in from the
+    /// entrance plane and out at the wide bound.
+    fn unseen_canal(&self, p: &Vec3, skin_sd: f64) -> f64 {
+        let rel = p - self.entrance;
+        let t = rel.dot(&self.axis);
+        let radial = (rel - self.axis * t).norm();
+        let near = UNSEEN_NEAR_BAND * self.band_m;
+        let s = ((skin_sd - near) / (UNSEEN_RAMP_BAND * self.band_m)).clamp(0.0, 1.0);
+        let tight = self.taper_start_radius_m.min(self.canal_bound_m);
+        let bound = self.canal_bound_m - (self.canal_bound_m - tight) * s;
+        // Only inside the canal's wide bound: beyond it, past the entrance
+        // plane, lies the concha bowl an oblique canal's plane cuts through,
+        // which the concha part fills as before.
+        (radial - bound).min(t).min(self.canal_bound_m - radial)
     }
 
     /// The plug field `value` at `p` with the vent bored through it.
@@ -397,6 +434,11 @@ pub fn plug_surface(ear: &TriangleMesh, config: &EarplugConfig) -> TriangleMesh 
     f2e_surface::large_components(ear, |area, _, largest| area >= fraction * largest).0
 }
 
+/// The band around the skin where its distance is sampled exactly, m.
+fn skin_band_m(config: &EarplugConfig) -> f64 {
+    SKIN_BAND_VOXELS * config.voxel_size_m + config.fit_allowance_m.abs()
+}
+
 /// Builds the earplug for `ear` (metres, normals skin to air) at `anatomy`.
 pub fn build_earplug(
     ear: &TriangleMesh,
@@ -434,7 +476,7 @@ fn build(
     let bvh = timed("skin bvh", || {
         TriangleBvh::new(skin_mesh.as_ref().unwrap_or(&ear))
     });
-    let band_m = SKIN_BAND_VOXELS * config.voxel_size_m + config.fit_allowance_m.abs();
+    let band_m = skin_band_m(config);
     let skin_sd = |p: &Vec3| {
         bvh.signed_distance(p, f64::INFINITY)
             .unwrap_or(f64::INFINITY)

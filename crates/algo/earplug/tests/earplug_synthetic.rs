@@ -159,3 +159,60 @@ fn a_canal_seen_past_its_bend_opens_at_the_aperture() {
     assert!(d.norm() < 3e-3, "entrance {:.2} mm off", d.norm() * 1e3);
     assert!(angle < 20.0, "axis {angle:.1} deg off");
 }
+
+/// A ring of canal wall the scan never saw (2 mm of it, 2-4 mm past the
+/// entrance) is a hole in the ear model: the plug must not fill it out to
+/// its wide canal bound (canal radius + 2 mm), 2 mm into the true wall.
+/// (The sign of the skin distance behind the hole keeps it out here; the
+/// canal's narrow bound where no skin is near is what keeps it out of the
+/// larger hole of `earplug_fixture.rs`.)
+#[test]
+fn an_unseen_patch_of_canal_wall_is_not_filled() {
+    let mut ear = common::synthetic_ear(0.3e-3);
+    let whole = f2e_earplug::TriangleBvh::new(&ear.mesh);
+    let (e, a) = (ear.canal_entrance, ear.canal_axis);
+    let in_hole = |p: &Vec3| {
+        let rel = p - e;
+        let t = rel.dot(&a);
+        (2e-3..4e-3).contains(&t) && (rel - a * t).norm() > 2e-3
+    };
+    let m = &ear.mesh;
+    let kept: Vec<[u32; 3]> = m
+        .triangles
+        .iter()
+        .copied()
+        .filter(|t| {
+            let c = t.iter().map(|&i| m.vertices[i as usize]).sum::<Vec3>() / 3.0;
+            !in_hole(&c)
+        })
+        .collect();
+    // The anatomy of the whole ear: the hole is the plug's problem here.
+    let anatomy = detect_anatomy(&ear.mesh, None).unwrap();
+    ear.mesh = f2e_geom::TriangleMesh::new(ear.mesh.vertices.clone(), kept);
+    common::compact(&mut ear.mesh);
+    let config = EarplugConfig {
+        voxel_size_m: 0.25e-3,
+        ..EarplugConfig::default()
+    };
+    let plug = build_earplug(&ear.mesh, &anatomy, &config).unwrap();
+    // How far the plug passes into the true tissue beyond the allowance
+    // around the hole.
+    let worst = plug
+        .mesh
+        .vertices
+        .iter()
+        .filter(|v| {
+            let rel = *v - e;
+            let t = rel.dot(&a);
+            (1e-3..6e-3).contains(&t)
+        })
+        .filter(|v| (ear.tissue)(v) < 0.0)
+        .filter_map(|v| whole.closest_point(v, f64::INFINITY))
+        .map(|h| h.distance_sq.sqrt() - config.fit_allowance_m)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        worst < 0.15e-3,
+        "the plug passes {:.2} mm beyond the allowance into the unseen canal wall",
+        worst * 1e3
+    );
+}
