@@ -566,7 +566,12 @@ fn fit_canal(points: &[Vec3], tip: &Vec3, outward: &Vec3) -> Result<Canal, Earpl
             h.abs() < 3e-3 && (rel - outward * h).norm() < CANAL_MAX_RADIUS_M
         })
         .collect();
-    let mut center = deep.iter().copied().sum::<Vec3>() / deep.len().max(1) as f64;
+    if deep.is_empty() {
+        return Err(EarplugError::AnatomyNotFound(
+            "no skin where the canal track would start".into(),
+        ));
+    }
+    let mut center = deep.iter().copied().sum::<Vec3>() / deep.len() as f64;
     let mut dir = *outward;
     let mut line = vec![center];
     let mut radii: Vec<f64> = Vec::new();

@@ -41,13 +41,18 @@ fn axis() -> Vec3 {
     Vec3::new(0.25, 0.0, -1.0).normalize()
 }
 
-fn tissue(p: &Vec3) -> f64 {
-    // The height field's vertical gap, scaled by its slope to approximate a distance.
+/// The height field's vertical gap, scaled by its slope to approximate a
+/// distance (negative below the skin).
+fn skin_field(p: &Vec3) -> f64 {
     let e = 1e-5;
     let h = height(p.x, p.y);
     let gx = (height(p.x + e, p.y) - height(p.x - e, p.y)) / (2.0 * e);
     let gy = (height(p.x, p.y + e) - height(p.x, p.y - e)) / (2.0 * e);
-    let skin = (p.z - h) / (1.0 + gx * gx + gy * gy).sqrt();
+    (p.z - h) / (1.0 + gx * gx + gy * gy).sqrt()
+}
+
+fn tissue(p: &Vec3) -> f64 {
+    let skin = skin_field(p);
     let a = entrance() - axis() * 0.004;
     let b = entrance() + axis() * 0.014;
     let canal = f2e_earplug::primitives::capsule(p, &a, &b, CANAL_R_M);
@@ -65,11 +70,7 @@ fn inner_axis() -> Vec3 {
 /// [`tissue`] with a canal bent at [`BEND_DEPTH_M`] and seen 12 mm beyond,
 /// to its cap, as a scan straight into a canal sees it.
 fn tissue_bent(p: &Vec3) -> f64 {
-    let e = 1e-5;
-    let h = height(p.x, p.y);
-    let gx = (height(p.x + e, p.y) - height(p.x - e, p.y)) / (2.0 * e);
-    let gy = (height(p.x, p.y + e) - height(p.x, p.y - e)) / (2.0 * e);
-    let skin = (p.z - h) / (1.0 + gx * gx + gy * gy).sqrt();
+    let skin = skin_field(p);
     let a = entrance() - axis() * 0.004;
     let bend = entrance() + axis() * BEND_DEPTH_M;
     let end = bend + inner_axis() * 0.012;
