@@ -196,6 +196,14 @@ pub fn canal_candidates(
     ear: &TriangleMesh,
     hint: Option<&EarHint>,
 ) -> Result<CanalSearch, EarplugError> {
+    search_canal(ear, hint).map(|(search, _)| search)
+}
+
+/// [`canal_candidates`], and the skin points near the centre it searched.
+fn search_canal(
+    ear: &TriangleMesh,
+    hint: Option<&EarHint>,
+) -> Result<(CanalSearch, Vec<Vec3>), EarplugError> {
     ear.validate()
         .map_err(|e| EarplugError::InvalidMesh(e.to_string()))?;
     if ear.triangles.is_empty() {
@@ -204,7 +212,9 @@ pub fn canal_candidates(
         ));
     }
     let (center, outward) = rough_frame(ear, hint)?;
-    let near = near_vertices(ear, &center);
+    let near: Vec<usize> = (0..ear.vertices.len())
+        .filter(|&i| (ear.vertices[i] - center).norm() < SEARCH_RADIUS_M)
+        .collect();
     let points: Vec<Vec3> = near.iter().map(|&i| ear.vertices[i]).collect();
     // Multi-start: the deepest point under the rough outward is in the canal
     // only if the outward is close; under a tilted one it may be a crevice or
@@ -281,11 +291,14 @@ pub fn canal_candidates(
         let chosen = tracks.remove(best);
         tracks.insert(0, chosen);
     }
-    Ok(CanalSearch {
-        candidates: tracks,
-        center,
-        outward,
-    })
+    Ok((
+        CanalSearch {
+            candidates: tracks,
+            center,
+            outward,
+        },
+        points,
+    ))
 }
 
 /// Finds the canal entrance and axis and the concha of `ear` (metres, normals
@@ -294,11 +307,14 @@ pub fn detect_anatomy(
     ear: &TriangleMesh,
     hint: Option<&EarHint>,
 ) -> Result<EarAnatomy, EarplugError> {
-    let CanalSearch {
-        candidates,
-        center: search_center,
-        outward,
-    } = canal_candidates(ear, hint)?;
+    let (
+        CanalSearch {
+            candidates,
+            center: search_center,
+            outward,
+        },
+        points,
+    ) = search_canal(ear, hint)?;
     let anatomy_of = |canal: &CanalCandidate| {
         fit_concha(ear, canal, &outward, canal.deepest_vertex).map(|(center, radius, face_h)| {
             EarAnatomy {
@@ -313,10 +329,6 @@ pub fn detect_anatomy(
             }
         })
     };
-    let points: Vec<Vec3> = near_vertices(ear, &search_center)
-        .into_iter()
-        .map(|i| ear.vertices[i])
-        .collect();
     // The best track whose concha is no deeper than a concha can be; failing
     // that, the best whose concha fits at all.
     let mut concha_error = None;
@@ -369,13 +381,6 @@ pub fn detect_anatomy(
     Err(concha_error.unwrap_or_else(|| {
         EarplugError::AnatomyNotFound("no canal-like track near the ear centre".into())
     }))
-}
-
-/// The ear vertices within [`SEARCH_RADIUS_M`] of `center`.
-fn near_vertices(ear: &TriangleMesh, center: &Vec3) -> Vec<usize> {
-    (0..ear.vertices.len())
-        .filter(|&i| (ear.vertices[i] - center).norm() < SEARCH_RADIUS_M)
-        .collect()
 }
 
 /// The canal outward of where `inner` stopped, tracked on from there along
