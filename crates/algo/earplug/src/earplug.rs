@@ -8,6 +8,8 @@
 //! the scan saw). A pull tab is added and a vent/sound bore subtracted:
 //!
 //! `plug = max(-(d_skin + fit), min(max(face, min(concha, canal)), tab))`,
+//! past the canal entrance also no wider than the measured canal where no
+//! skin is near (an unseen patch of canal wall, `PlugLayout::unseen_canal`),
 //! its largest 6-connected component (sealed voids filled), then
 //! `max(plug, -vent)`, marching cubes, a morphological opening (fins and
 //! feather edges thinner than a ball go), and the mesh checks.
