@@ -3,13 +3,16 @@
 # recordings whose sensors differ from the simulator's defaults in the ways
 # real phones do: an irregular frame stream (jitter, dropped frames), 30 Hz
 # capture, smaller depth maps, a noisier or drifting depth scale, another
-# focal length, a farther or shorter sweep. One row per variant and capture:
+# focal length, a farther or shorter sweep, a distorting lens (barrel, 3 % at
+# the corners, its tables in meta.json as iOS gives them: `lens` reads the
+# frames rectified, as `reconstruct` does by default; `lensraw` the same
+# recordings as captured, `read.rectify = false`). One row per variant and capture:
 # ATE (mm), ear Chamfer (mm), completeness at 0.5 mm, IMU-offset error (ms),
 # plug checks and volume, seconds. Recordings are cached in bench/robustness/.data.
 #
 #   bench/robustness/sweep.sh [SEED] [VARIANTS...]
 #
-# Variants: default jitter drop jitterdrop hz30 res320 noise2x drift fx520 far arc160
+# Variants: default jitter drop jitterdrop hz30 res320 noise2x drift fx520 far arc160 lens lensraw
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
@@ -17,7 +20,7 @@ bin=${F2E_BIN:-$root/target/release/fit2ear}
 [ -x "$bin" ] || (cd "$root" && cargo build --release -q)
 seed=${1:-31}
 shift || true
-variants=${*:-"default jitter drop jitterdrop hz30 res320 noise2x drift fx520 far arc160"}
+variants=${*:-"default jitter drop jitterdrop hz30 res320 noise2x drift fx520 far arc160 lens lensraw"}
 data=$here/.data
 mkdir -p "$data"
 work=$(mktemp -d)
@@ -38,6 +41,7 @@ sim_toml() {
     fx520) printf '[camera]\nfx_at_640_px = 520.0\nprincipal_offset_at_640_px = [4.0, -3.0]\n' ;;
     far) printf '[trajectory]\ndistance_m = 0.28\n' ;;
     arc160) printf '[trajectory]\narc_deg = 160.0\n' ;;
+    lens | lensraw) printf '[camera]\nlens_distortion_at_corner = -0.03\n' ;;
     *) echo "unknown variant $1" >&2; exit 2 ;;
   esac
 }
@@ -46,19 +50,24 @@ echo "| variant | capture | frames | ATE mm | Chamfer mm | compl. 0.5 mm | IMU o
 echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
 for v in $variants; do
   for capture in robot hand; do
-    rec=$data/${v}_${capture}_s${seed}
+    # lensraw reads lens's recordings another way.
+    simv=$v
+    [ "$v" = lensraw ] && simv=lens
+    rec=$data/${simv}_${capture}_s${seed}
     frames=100
     [ "$v" = hz30 ] && frames=300
     if [ ! -f "$rec/meta.json" ]; then
       rm -rf "$rec"
-      sim_toml "$v" > "$work/sim.toml"
+      sim_toml "$simv" > "$work/sim.toml"
       "$bin" simulate --out "$rec" --capture "$capture" --card --seed "$seed" \
         --subject "rob$seed" --frames "$frames" --config "$work/sim.toml" > /dev/null 2>&1
     fi
     out=$work/out
     rm -rf "$out"
     t0=$(date +%s.%N)
-    "$bin" reconstruct "$rec" --out "$out" > "$work/log" 2>&1 || true
+    : > "$work/reconstruct.toml"
+    [ "$v" = lensraw ] && printf '[read]\nrectify = false\n' > "$work/reconstruct.toml"
+    "$bin" reconstruct "$rec" --out "$out" --config "$work/reconstruct.toml" > "$work/log" 2>&1 || true
     t1=$(date +%s.%N)
     python3 - "$out/summary.json" "$rec" "$v" "$capture" "$(echo "$t1 - $t0" | bc)" <<'PY'
 import json, os, sys

@@ -146,6 +146,12 @@ pub struct CameraConfig {
     /// gaps, so only their timestamps show the drop. The first and last frame
     /// are always kept.
     pub frame_drop_probability: f64,
+    /// Radial lens distortion both images carry (Apple's lookup-table model,
+    /// centred on the principal point, growing with the squared radius): the
+    /// magnification of the rectilinear image at its farthest corner
+    /// (negative: barrel). Written to `meta.json` as iOS reports it. Default
+    /// 0 (a perfect pinhole); real TrueDepth frames are not rectified.
+    pub lens_distortion_at_corner: f64,
 }
 
 impl Default for CameraConfig {
@@ -159,6 +165,7 @@ impl Default for CameraConfig {
             frame_rate_hz: 10.0,
             frame_time_jitter_s: 0.0,
             frame_drop_probability: 0.0,
+            lens_distortion_at_corner: 0.0,
         }
     }
 }

@@ -3,7 +3,7 @@
 //! convention), so the hit's z in the camera frame is the exact z-depth.
 
 use crate::scene::Scene;
-use f2e_geom::{PinholeCamera, Se3, Vec3};
+use f2e_geom::{LensDistortion, PinholeCamera, Se3, Vec3};
 use rayon::prelude::*;
 
 /// What one pixel's ray hit.
@@ -39,13 +39,28 @@ pub fn cast_image(
     world_from_camera: &Se3,
     max_depth_m: f64,
 ) -> RayImage {
+    cast_image_through(scene, camera, None, world_from_camera, max_depth_m)
+}
+
+/// [`cast_image`] through a distorting lens: the pixel at `q` of the
+/// captured (distorted) image sees along the pinhole ray of
+/// `distortion.undistort(q)` (`distortion` at the camera's image size).
+pub fn cast_image_through(
+    scene: &Scene,
+    camera: &PinholeCamera,
+    distortion: Option<&LensDistortion>,
+    world_from_camera: &Se3,
+    max_depth_m: f64,
+) -> RayImage {
     let (w, h) = (camera.width as usize, camera.height as usize);
     let origin = world_from_camera.translation;
     let rot = world_from_camera.rotation;
     let mut hits = vec![None; w * h];
     hits.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
         for (col, px) in out.iter_mut().enumerate() {
-            let ray_c = camera.ray(col as f64 + 0.5, row as f64 + 0.5);
+            let (u, v) = (col as f64 + 0.5, row as f64 + 0.5);
+            let (u, v) = distortion.map_or((u, v), |d| d.undistort(u, v));
+            let ray_c = camera.ray(u, v);
             let dir = rot * ray_c;
             if let Some(hit) = scene.bvh.intersect(&origin, &dir, 1e-4, max_depth_m) {
                 let p = origin + dir * hit.t;

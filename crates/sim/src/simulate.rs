@@ -9,12 +9,12 @@ use crate::depth_noise::sense_depth;
 use crate::error::SimError;
 use crate::head_mesh::Material;
 use crate::imu_sim::{ImuSimulation, imu_from_camera, simulate_imu};
-use crate::raycast::cast_image;
+use crate::raycast::cast_image_through;
 use crate::robot_plan::plan_robot_sweep;
 use crate::scene::{Landmarks, Scene};
 use crate::subject::{build_scene, derive_seed, ear_shape, subject_seed};
 use crate::trajectory::{CameraTrajectory, HandheldArc, RobotSweep};
-use f2e_geom::{PinholeCamera, Se3, TriangleMesh, Vec3};
+use f2e_geom::{LensDistortion, PinholeCamera, Se3, TriangleMesh, Vec3};
 use f2e_io::{
     Capture, DepthMap, Frame, JointSample, Recording, RecordingMeta, RecordingName, RecordingWriter,
 };
@@ -130,6 +130,35 @@ pub fn depth_camera(cfg: &SimConfig) -> Result<PinholeCamera, SimError> {
     .map_err(|e| SimError::InvalidConfig(format!("camera: {e}")))
 }
 
+/// Samples of the simulated lens distortion tables (as many as iOS
+/// devices report).
+const DISTORTION_TABLE_SAMPLES: usize = 42;
+
+/// The lens distortion of the configuration at the depth map's size, if
+/// any: centred on the principal point, a magnification growing with the
+/// squared radius to `camera.lens_distortion_at_corner` at the farthest
+/// corner (the inverse table computed from it).
+pub fn lens_distortion(cfg: &SimConfig) -> Result<Option<LensDistortion>, SimError> {
+    let corner = cfg.camera.lens_distortion_at_corner;
+    if corner == 0.0 {
+        return Ok(None);
+    }
+    let camera = depth_camera(cfg)?;
+    let last = (DISTORTION_TABLE_SAMPLES - 1) as f64;
+    let table = (0..DISTORTION_TABLE_SAMPLES)
+        .map(|i| corner * (i as f64 / last).powi(2))
+        .collect();
+    LensDistortion::new(
+        [camera.cx, camera.cy],
+        camera.width as f64,
+        camera.height as f64,
+        table,
+        None,
+    )
+    .map(Some)
+    .map_err(|e| SimError::InvalidConfig(format!("camera.lens_distortion_at_corner: {e}")))
+}
+
 enum Path3 {
     Robot(RobotSweep),
     Hand(HandheldArc),
@@ -214,11 +243,13 @@ fn render_frame(
     plan: &Plan,
     i: usize,
     camera: &PinholeCamera,
+    distortion: Option<&LensDistortion>,
 ) -> (Frame, Se3) {
     let (k, t) = plan.shots[i];
     let pose = plan.path.traj().world_from_camera(t);
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, "frame", k as u64));
-    let rays = cast_image(scene, camera, &pose, cfg.noise.max_range_m * 1.2);
+    let max_m = cfg.noise.max_range_m * 1.2;
+    let rays = cast_image_through(scene, camera, distortion, &pose, max_m);
     let depth = sense_depth(
         &rays,
         scene,
@@ -234,7 +265,8 @@ fn render_frame(
             camera.width * cfg.camera.rgb_scale,
             camera.height * cfg.camera.rgb_scale,
         );
-        let rays_big = cast_image(scene, &big, &pose, cfg.noise.max_range_m * 1.2);
+        let big_distortion = distortion.map(|d| d.scaled_to(big.width, big.height));
+        let rays_big = cast_image_through(scene, &big, big_distortion.as_ref(), &pose, max_m);
         render_rgb(
             scene,
             &rays_big,
@@ -389,6 +421,14 @@ fn meta_json(cfg: &SimConfig, plan: &Plan) -> serde_json::Value {
     if cfg.capture == Capture::Robot {
         meta["robot"] = serde_json::json!("niryo-ned");
     }
+    // The tables at the intrinsics' reference size, as iOS reports them.
+    if let Ok(Some(d)) = lens_distortion(cfg) {
+        let d = d.scaled_to(rgb_w, rgb_h);
+        meta["intrinsics"]["lens_distortion_center"] = serde_json::json!(d.center_px);
+        meta["intrinsics"]["lens_distortion_lookup_table"] = serde_json::json!(d.lookup_table);
+        meta["intrinsics"]["inverse_lens_distortion_lookup_table"] =
+            serde_json::json!(d.inverse_lookup_table);
+    }
     meta
 }
 
@@ -397,6 +437,8 @@ struct Prepared {
     scene: Scene,
     plan: Plan,
     camera: PinholeCamera,
+    /// The lens distortion both images carry, at the depth map's size.
+    distortion: Option<LensDistortion>,
     scene_s: f64,
 }
 
@@ -411,6 +453,7 @@ fn prepare(cfg: &SimConfig, scene: Option<Scene>) -> Result<Prepared, SimError> 
     let plan = plan(cfg, &scene)?;
     Ok(Prepared {
         camera: depth_camera(cfg)?,
+        distortion: lens_distortion(cfg)?,
         scene,
         plan,
         scene_s,
@@ -477,7 +520,14 @@ pub fn simulate_in_memory_with_scene(
     let mut frames = Vec::with_capacity(p.plan.shots.len());
     let mut poses = Vec::with_capacity(p.plan.shots.len());
     for i in 0..p.plan.shots.len() {
-        let (frame, pose) = render_frame(config, &p.scene, &p.plan, i, &p.camera);
+        let (frame, pose) = render_frame(
+            config,
+            &p.scene,
+            &p.plan,
+            i,
+            &p.camera,
+            p.distortion.as_ref(),
+        );
         poses.push((frame.timestamp_ns as f64 * 1e-9, pose));
         frames.push(frame);
     }
@@ -540,7 +590,14 @@ pub fn simulate_with_scene(
     let mut render_s = 0.0;
     for i in 0..shots {
         let t = Instant::now();
-        let (frame, pose) = render_frame(config, &p.scene, &p.plan, i, &p.camera);
+        let (frame, pose) = render_frame(
+            config,
+            &p.scene,
+            &p.plan,
+            i,
+            &p.camera,
+            p.distortion.as_ref(),
+        );
         render_s += t.elapsed().as_secs_f64();
         valid += frame.depth.depth_m.iter().filter(|d| d.is_finite()).count();
         total += frame.depth.depth_m.len();

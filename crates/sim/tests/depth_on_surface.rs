@@ -3,13 +3,26 @@
 
 mod common;
 use common::{MeshDistance, small};
+use f2e_geom::{Se3, TriangleMesh};
 use f2e_sim::{SimConfig, simulate_in_memory};
 
 fn distances(cfg: &SimConfig) -> (Vec<(f64, f64)>, usize) {
     let (rec, gt) = simulate_in_memory(cfg).expect("simulate");
-    // Depth sees the card too: measure against skin and card together.
-    let mut scene = gt.surface.clone();
-    if let Some(card) = &gt.card {
+    let poses: Vec<Se3> = gt.world_from_camera.iter().map(|(_, p)| *p).collect();
+    distances_of(&rec.frames, &poses, &gt.surface, gt.card.as_ref())
+}
+
+/// `(depth, distance to the surface)` of every 7th valid pixel of `frames`
+/// back-projected with their pinhole intrinsics at `poses`, and the pixel
+/// count. Depth sees the card too: measured against skin and card together.
+fn distances_of(
+    frames: &[f2e_io::Frame],
+    poses: &[Se3],
+    surface: &TriangleMesh,
+    card: Option<&TriangleMesh>,
+) -> (Vec<(f64, f64)>, usize) {
+    let mut scene = surface.clone();
+    if let Some(card) = card {
         let base = scene.vertices.len() as u32;
         scene.vertices.extend(card.vertices.iter().copied());
         scene
@@ -19,7 +32,7 @@ fn distances(cfg: &SimConfig) -> (Vec<(f64, f64)>, usize) {
     let dist = MeshDistance::new(&scene);
     let mut out = Vec::new();
     let mut pixels = 0;
-    for (frame, (_, world_from_camera)) in rec.frames.iter().zip(&gt.world_from_camera) {
+    for (frame, world_from_camera) in frames.iter().zip(poses) {
         let d = &frame.depth;
         pixels += d.depth_m.len();
         // Every 7th pixel keeps the test fast.
@@ -72,4 +85,50 @@ fn noisy_depth_is_within_the_noise_model() {
     // And the noise is really there.
     let mean = normalised.iter().sum::<f64>() / normalised.len() as f64;
     assert!(mean > 0.2, "mean normalised distance {mean}: no noise?");
+}
+
+/// A lens that distorts (barrel, 5 % at the corners): the depth as captured,
+/// read as if pinhole, misses the true surface by millimetres; read with
+/// `meta.json`'s lookup tables (rectified), it lies on it as a pinhole
+/// camera's would.
+#[test]
+fn distorted_depth_lies_on_the_surface_once_rectified() {
+    let mut cfg = small(SimConfig::hand_default(12), 3);
+    cfg.noise.enabled = false;
+    cfg.feature_card = true;
+    cfg.camera.lens_distortion_at_corner = -0.05;
+    let dir = std::env::temp_dir().join(format!("f2e_sim_distorted_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    f2e_sim::simulate(&cfg, &dir).expect("simulate");
+    let gt = f2e_io::read_groundtruth(&dir)
+        .expect("ground truth")
+        .expect("ground truth written");
+    let poses: Vec<Se3> = gt.world_from_camera.iter().map(|(_, p)| *p).collect();
+    let surface = gt.surface.as_ref().expect("surface");
+    let percentile = |rectify: bool, q: f64| {
+        let options = f2e_io::ReadOptions {
+            load_images: false,
+            rectify,
+            ..Default::default()
+        };
+        let rec = f2e_io::read_recording(&dir, &options).expect("read");
+        let (mut d, _) = distances_of(&rec.frames, &poses, surface, gt.occluders.as_ref());
+        d.sort_by(|a, b| a.1.total_cmp(&b.1));
+        d[((d.len() - 1) as f64 * q) as usize].1
+    };
+    let (rectified_median, rectified_p90) = (percentile(true, 0.5), percentile(true, 0.9));
+    let (raw_median, raw_p90) = (percentile(false, 0.5), percentile(false, 0.9));
+    let _ = std::fs::remove_dir_all(&dir);
+    // Rectified: on the surface (measured 1 µm median, 12 µm p90: a depth
+    // edge takes the nearest pixel's depth, half a pixel off its ray); as
+    // captured: 93 µm median, 0.55 mm p90.
+    assert!(
+        rectified_median < 5e-6,
+        "rectified median {rectified_median} m"
+    );
+    assert!(rectified_p90 < 5e-5, "rectified p90 {rectified_p90} m");
+    assert!(
+        raw_median > 3e-5 && raw_p90 > 3e-4,
+        "as captured: median {raw_median} m, p90 {raw_p90} m"
+    );
 }

@@ -10,11 +10,19 @@ use crate::error::PipelineError;
 pub struct ReadConfig {
     /// Depth beyond this is invalid, metres. Ear scans are taken at 0.2–0.4 m.
     pub max_depth_m: f32,
+    /// Rectify each frame's depth and colour with the lens distortion
+    /// `meta.json` gives (Apple's lookup tables), so that the pinhole
+    /// intrinsics hold. Default true; without a distortion in `meta.json`
+    /// frames are read as captured either way.
+    pub rectify: bool,
 }
 
 impl Default for ReadConfig {
     fn default() -> Self {
-        Self { max_depth_m: 1.5 }
+        Self {
+            max_depth_m: 1.5,
+            rectify: true,
+        }
     }
 }
 

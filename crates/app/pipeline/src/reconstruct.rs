@@ -70,6 +70,7 @@ pub fn reconstruct(
     let options = f2e_io::ReadOptions {
         load_images: true,
         max_depth_m: config.read.max_depth_m,
+        rectify: config.read.rectify,
     };
     let mut rec = timer.run("read", 0, |_| {
         f2e_io::read_recording(recording_dir, &options)

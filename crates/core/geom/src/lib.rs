@@ -7,6 +7,8 @@
 //! | [`alignment`] | Kabsch/Umeyama closed-form rotation and rigid alignment (the one copy in the workspace) |
 //! | [`lie`] | [`So3`] and [`Se3`] over `f64`: exp/log, hat/vee, adjoint, left/right Jacobians and their inverses, interpolation |
 //! | [`camera`] | [`PinholeCamera`]: projection, back-projection, scaling to another resolution |
+//! | [`lens_distortion`] | [`LensDistortion`]: Apple's radial lookup-table model (distort, undistort, scale) |
+//! | [`rectify`] | [`RectifyMap`]: depth maps and colour images resampled to the pinhole model |
 //! | [`point_cloud`] | [`PointCloud`]: points with optional normals and colours |
 //! | [`mesh`] | [`TriangleMesh`]: indexed triangles with optional normals and colours |
 //! | [`nn`] | nearest-neighbour search behind [`NearestNeighbors`]: [`KdTree`], [`DenseGrid`] (bounded queries on dense clouds), [`LazyKdTree`], [`VoxelHashMap`], [`BruteForce`] (the test oracle) |
@@ -22,6 +24,7 @@
 pub mod alignment;
 pub mod camera;
 pub mod error;
+pub mod lens_distortion;
 pub mod lie;
 pub mod mesh;
 pub mod mesh_checks;
@@ -29,12 +32,14 @@ pub mod nn;
 pub mod normals;
 pub mod point_cloud;
 mod radix_sort;
+pub mod rectify;
 pub mod testing;
 pub mod types;
 pub mod voxel_downsample;
 
 pub use camera::PinholeCamera;
 pub use error::GeomError;
+pub use lens_distortion::LensDistortion;
 pub use lie::{Se3, So3};
 pub use mesh::TriangleMesh;
 pub use nn::{
@@ -45,5 +50,6 @@ pub use normals::{
     NormalConfig, estimate_normals, estimate_normals_indexed, orient_normals_towards,
 };
 pub use point_cloud::PointCloud;
+pub use rectify::RectifyMap;
 pub use types::{Mat3, Mat4, Mat6, Vec3, Vec6};
 pub use voxel_downsample::voxel_downsample;

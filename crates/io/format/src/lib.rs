@@ -46,6 +46,7 @@ pub mod read_recording;
 pub mod recording;
 pub mod recording_name;
 pub mod recording_writer;
+mod rectification;
 pub mod stl;
 pub mod text_table;
 pub mod threemf;

@@ -68,6 +68,25 @@ pub struct MetaHints {
     pub gyro_in_degrees: bool,
     /// `imu.encoding` is `text`.
     pub imu_text: Option<bool>,
+    /// The lens distortion of `intrinsics` (Apple's lookup tables), at the
+    /// intrinsics' reference size.
+    pub lens_distortion: Option<LensDistortionHint>,
+}
+
+/// `intrinsics.lens_distortion_center` (`[x, y]` or `{"x", "y"}`, pixels at
+/// the intrinsics' reference size), `intrinsics.lens_distortion_lookup_table`
+/// and, optionally, `intrinsics.inverse_lens_distortion_lookup_table`
+/// (arrays of magnifications): `AVCameraCalibrationData`'s
+/// `lensDistortionCenter`, `lensDistortionLookupTable` and
+/// `inverseLensDistortionLookupTable`, under those names too.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LensDistortionHint {
+    /// Distortion centre, pixels at the reference size.
+    pub center_px: [f64; 2],
+    /// Rectilinear to distorted magnifications.
+    pub lookup_table: Vec<f64>,
+    /// Distorted to rectilinear magnifications, if given (else computed).
+    pub inverse_lookup_table: Option<Vec<f64>>,
 }
 
 /// Reads `meta.json` if present: the metadata and the overrides.
@@ -182,6 +201,7 @@ fn hints_from(path: &Path, raw: &Value) -> Result<MetaHints, IoError> {
             }
         };
     }
+    h.lens_distortion = lens_distortion_at(path, raw)?;
     if let Some(e) = str_at(raw, &["imu", "encoding"]) {
         h.imu_text = Some(match e.to_ascii_lowercase().as_str() {
             "binary" => false,
@@ -195,6 +215,89 @@ fn hints_from(path: &Path, raw: &Value) -> Result<MetaHints, IoError> {
         });
     }
     Ok(h)
+}
+
+/// The lens distortion keys of `intrinsics` (snake case or Apple's names):
+/// none, or a centre and a lookup table of at least 2 finite numbers each
+/// (the model's own checks follow when the reference size is known).
+fn lens_distortion_at(path: &Path, raw: &Value) -> Result<Option<LensDistortionHint>, IoError> {
+    let Some(intr) = raw.get("intrinsics") else {
+        return Ok(None);
+    };
+    let get = |snake: &str, apple: &str| {
+        intr.get(snake)
+            .or_else(|| intr.get(apple))
+            .filter(|v| !v.is_null())
+    };
+    let center = get("lens_distortion_center", "lensDistortionCenter");
+    let table = get("lens_distortion_lookup_table", "lensDistortionLookupTable");
+    let inverse = get(
+        "inverse_lens_distortion_lookup_table",
+        "inverseLensDistortionLookupTable",
+    );
+    let numbers = |v: &Value, what: &str| -> Result<Vec<f64>, IoError> {
+        let bad = || {
+            IoError::malformed(
+                path,
+                format!("intrinsics.{what} must be an array of finite numbers"),
+            )
+        };
+        v.as_array()
+            .ok_or_else(bad)?
+            .iter()
+            .map(|x| x.as_f64().filter(|x| x.is_finite()).ok_or_else(bad))
+            .collect()
+    };
+    let (center, table) = match (center, table) {
+        (None, None) if inverse.is_none() => return Ok(None),
+        (Some(c), Some(t)) => (c, t),
+        _ => {
+            return Err(IoError::malformed(
+                path,
+                "intrinsics: a lens distortion needs both lens_distortion_center and lens_distortion_lookup_table",
+            ));
+        }
+    };
+    let center_px = match center.as_object() {
+        Some(o) => [o.get("x"), o.get("y")].map(|c| c.and_then(Value::as_f64)),
+        None => {
+            let c = numbers(center, "lens_distortion_center")?;
+            if c.len() == 2 {
+                [Some(c[0]), Some(c[1])]
+            } else {
+                [None, None]
+            }
+        }
+    };
+    let [Some(cx), Some(cy)] = center_px else {
+        return Err(IoError::malformed(
+            path,
+            "intrinsics.lens_distortion_center must be [x, y] or {\"x\": .., \"y\": ..}",
+        ));
+    };
+    let lookup_table = numbers(table, "lens_distortion_lookup_table")?;
+    let inverse_lookup_table = inverse
+        .map(|v| numbers(v, "inverse_lens_distortion_lookup_table"))
+        .transpose()?;
+    for (t, what) in [
+        (Some(&lookup_table), "lens_distortion_lookup_table"),
+        (
+            inverse_lookup_table.as_ref(),
+            "inverse_lens_distortion_lookup_table",
+        ),
+    ] {
+        if t.is_some_and(|t| t.len() < 2) {
+            return Err(IoError::malformed(
+                path,
+                format!("intrinsics.{what} needs at least 2 values"),
+            ));
+        }
+    }
+    Ok(Some(LensDistortionHint {
+        center_px: [cx, cy],
+        lookup_table,
+        inverse_lookup_table,
+    }))
 }
 
 fn str_at<'a>(raw: &'a Value, keys: &[&str]) -> Option<&'a str> {

@@ -16,6 +16,7 @@ use crate::joints_file::parse_joints_file;
 use crate::meta::{AccelUnit, DepthQuantity, MetaHints, read_meta};
 use crate::recording::{Capture, DepthMap, Frame, ImuSample, JointSample, Recording, RgbImage};
 use crate::recording_name::parse_recording_name;
+use crate::rectification::RectifyCache;
 use crate::time_unit::{RawTime, TimeUnit, decode_time_slots, infer_time_unit};
 use f2e_geom::PinholeCamera;
 use rayon::prelude::*;
@@ -37,6 +38,10 @@ pub struct ReadOptions {
     pub load_images: bool,
     /// Depth beyond this is invalid (NaN), metres.
     pub max_depth_m: f32,
+    /// Where `meta.json` gives the lens distortion, resample each frame's
+    /// depth map and colour image to the pinhole model of its intrinsics
+    /// (off: frames as captured, distortion and all).
+    pub rectify: bool,
 }
 
 impl Default for ReadOptions {
@@ -44,6 +49,7 @@ impl Default for ReadOptions {
         Self {
             load_images: true,
             max_depth_m: 1.5,
+            rectify: true,
         }
     }
 }
@@ -283,9 +289,14 @@ fn read_frames(
     report: &mut ReadReport,
     warnings: &mut Vec<String>,
 ) -> Result<Vec<Frame>, IoError> {
+    let rectify = hints
+        .lens_distortion
+        .clone()
+        .filter(|_| options.rectify)
+        .map(RectifyCache::new);
     let results: Vec<Result<DecodedFrame, IoError>> = frames
         .par_iter()
-        .map(|f| decode_frame(f, options, hints))
+        .map(|f| decode_frame(f, options, hints, rectify.as_ref()))
         .collect();
     let mut decoded: Vec<DecodedFrame> = Vec::with_capacity(results.len());
     let mut first_error = None;
@@ -380,6 +391,7 @@ fn decode_frame(
     f: &CompleteFrame,
     options: &ReadOptions,
     hints: &MetaHints,
+    rectify: Option<&RectifyCache>,
 ) -> Result<DecodedFrame, IoError> {
     let mut notes = Vec::new();
     let (image, image_size) = read_image(&f.image, options.load_images)?;
@@ -424,6 +436,13 @@ fn decode_frame(
     }
     let camera = camera_for(&raw, reference, depth_size)
         .map_err(|m| IoError::malformed(&f.intrinsics, m))?;
+    let mut image = image;
+    if let Some(cache) = rectify {
+        let note = cache
+            .rectify(reference, &mut depth, image.as_mut())
+            .map_err(|m| IoError::malformed(&f.intrinsics, m))?;
+        notes.push(note);
+    }
     let time_bytes = read_bytes(&f.time)?;
     let time_slot: [u8; 8] = time_bytes.as_slice().try_into().map_err(|_| {
         IoError::malformed(

@@ -161,3 +161,60 @@ fn unreadable_jpegs_and_short_time_files() {
     fs::write(dir.join("time_0.data"), [1u8, 2, 3]).expect("write");
     expect_error(&dir, &["time_0.data", "3 bytes"]);
 }
+
+#[test]
+fn bad_lens_distortion_in_meta_json() {
+    let (_t, dir) = canonical(2);
+    let meta = |intrinsics: &str| {
+        fs::write(
+            dir.join("meta.json"),
+            format!(r#"{{"intrinsics": {intrinsics}}}"#),
+        )
+        .expect("write")
+    };
+    meta(r#"{"lens_distortion_center": [160, 120]}"#);
+    expect_error(&dir, &["meta.json", "needs both"]);
+    meta(r#"{"lens_distortion_center": [160, 120], "lens_distortion_lookup_table": [0, "x"]}"#);
+    expect_error(
+        &dir,
+        &[
+            "meta.json",
+            "lens_distortion_lookup_table",
+            "finite numbers",
+        ],
+    );
+    meta(r#"{"lens_distortion_center": [160], "lens_distortion_lookup_table": [0, 0.01]}"#);
+    expect_error(&dir, &["meta.json", "[x, y]"]);
+    meta(r#"{"lens_distortion_center": [160, 120], "lens_distortion_lookup_table": [0.01]}"#);
+    expect_error(&dir, &["meta.json", "at least 2"]);
+    // Checked against the frame's reference size: every frame fails alike.
+    meta(
+        r#"{"lens_distortion_center": [160, 120], "lens_distortion_lookup_table": [0, 0, -0.6, -0.7]}"#,
+    );
+    expect_error(&dir, &["folds over"]);
+    meta(r#"{"lens_distortion_center": [900, 120], "lens_distortion_lookup_table": [0, 0.01]}"#);
+    expect_error(&dir, &["lens distortion", "outside"]);
+    // Apple's own names are read too; a zero distortion changes no pixel.
+    meta(
+        r#"{"lensDistortionCenter": {"x": 160, "y": 120}, "lensDistortionLookupTable": [0, 0, 0]}"#,
+    );
+    let (rec, report) =
+        f2e_io::read_recording_with_report(&dir, &ReadOptions::default()).expect("reads");
+    assert!(
+        report.notes.iter().any(|n| n.contains("rectified")),
+        "{:?}",
+        report.notes
+    );
+    fs::remove_file(dir.join("meta.json")).expect("remove");
+    let unrectified = read_recording(&dir, &ReadOptions::default()).expect("reads");
+    for (a, b) in rec.frames.iter().zip(&unrectified.frames) {
+        let same = a
+            .depth
+            .depth_m
+            .iter()
+            .zip(&b.depth.depth_m)
+            .all(|(x, y)| x == y || (x.is_nan() && y.is_nan()));
+        assert!(same, "frame {}", a.index);
+        assert_eq!(a.image, b.image);
+    }
+}
