@@ -557,6 +557,8 @@ pub fn simulate_in_memory_with_scene(
             },
             robot: (config.capture == Capture::Robot).then(|| "niryo-ned".to_string()),
             incomplete: false,
+            // Frames as captured: a distorting lens stays in them (and in `raw`).
+            rectified: false,
             raw: meta,
         },
         warnings: Vec::new(),

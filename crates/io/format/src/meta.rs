@@ -112,6 +112,7 @@ pub fn read_meta(path: &Path) -> Result<(RecordingMeta, MetaHints), IoError> {
             .get("incomplete")
             .and_then(Value::as_bool)
             .unwrap_or(false),
+        rectified: false,
         raw: raw.clone(),
     };
     let hints = hints_from(path, &raw)?;
@@ -217,6 +218,16 @@ fn hints_from(path: &Path, raw: &Value) -> Result<MetaHints, IoError> {
     Ok(h)
 }
 
+/// Every name [`lens_distortion_at`] reads under `intrinsics`.
+pub(crate) const LENS_DISTORTION_KEYS: [&str; 6] = [
+    "lens_distortion_center",
+    "lensDistortionCenter",
+    "lens_distortion_lookup_table",
+    "lensDistortionLookupTable",
+    "inverse_lens_distortion_lookup_table",
+    "inverseLensDistortionLookupTable",
+];
+
 /// The lens distortion keys of `intrinsics` (snake case or Apple's names):
 /// none, or a centre and a lookup table of at least 2 finite numbers each
 /// (the model's own checks follow when the reference size is known).
@@ -224,17 +235,13 @@ fn lens_distortion_at(path: &Path, raw: &Value) -> Result<Option<LensDistortionH
     let Some(intr) = raw.get("intrinsics") else {
         return Ok(None);
     };
-    let get = |snake: &str, apple: &str| {
-        intr.get(snake)
-            .or_else(|| intr.get(apple))
+    // The value under the snake-case name or Apple's, of pair `k`.
+    let get = |k: usize| {
+        intr.get(LENS_DISTORTION_KEYS[2 * k])
+            .or_else(|| intr.get(LENS_DISTORTION_KEYS[2 * k + 1]))
             .filter(|v| !v.is_null())
     };
-    let center = get("lens_distortion_center", "lensDistortionCenter");
-    let table = get("lens_distortion_lookup_table", "lensDistortionLookupTable");
-    let inverse = get(
-        "inverse_lens_distortion_lookup_table",
-        "inverseLensDistortionLookupTable",
-    );
+    let (center, table, inverse) = (get(0), get(1), get(2));
     let numbers = |v: &Value, what: &str| -> Result<Vec<f64>, IoError> {
         let bad = || {
             IoError::malformed(

@@ -130,6 +130,8 @@ pub fn read_recording_with_report(
     }
     let complete = complete_frames(files, &mut rec.warnings, &mut report);
     rec.frames = read_frames(&complete, options, &hints, &mut report, &mut rec.warnings)?;
+    rec.meta.rectified =
+        options.rectify && hints.lens_distortion.is_some() && !rec.frames.is_empty();
     rec.imu = read_imu(
         &imu_path,
         &dir.join("imu_time.data"),

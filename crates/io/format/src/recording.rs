@@ -146,6 +146,10 @@ pub struct RecordingMeta {
     pub robot: Option<String>,
     /// Whether the capture server marked the recording as cut off.
     pub incomplete: bool,
+    /// The frames were rectified as they were read, with the lens
+    /// distortion `raw` gives: `raw`'s lookup tables no longer describe them
+    /// (and [`crate::write_recording`] leaves them out).
+    pub rectified: bool,
 }
 
 /// One scan: frames ordered by timestamp, IMU samples ordered by timestamp,

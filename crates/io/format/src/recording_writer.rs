@@ -178,7 +178,9 @@ pub fn encode_jpeg(
 }
 
 /// Writes a whole in-memory recording canonically (JPEG quality 95);
-/// `meta.raw` becomes `meta.json` when it is an object.
+/// `meta.raw` becomes `meta.json` when it is an object, without its lens
+/// distortion when the frames were rectified at read (they are pinhole now:
+/// a reader must not rectify them again).
 pub fn write_recording(dir: &Path, rec: &Recording) -> Result<(), IoError> {
     let mut w = RecordingWriter::create(dir)?;
     for f in &rec.frames {
@@ -188,5 +190,13 @@ pub fn write_recording(dir: &Path, rec: &Recording) -> Result<(), IoError> {
     if let Some(j) = &rec.joints {
         w.append_joints(j)?;
     }
-    w.finish(&rec.meta.raw)
+    let mut meta = rec.meta.raw.clone();
+    if rec.meta.rectified
+        && let Some(intrinsics) = meta.get_mut("intrinsics").and_then(|v| v.as_object_mut())
+    {
+        for key in crate::meta::LENS_DISTORTION_KEYS {
+            intrinsics.remove(key);
+        }
+    }
+    w.finish(&meta)
 }

@@ -205,6 +205,37 @@ fn bad_lens_distortion_in_meta_json() {
         "{:?}",
         report.notes
     );
+    assert!(rec.meta.rectified);
+    // Written back, the frames are pinhole: the tables are left out, so a
+    // reader does not rectify them twice.
+    meta(
+        r#"{"lens_distortion_center": [322, 238], "lens_distortion_lookup_table": [0, -0.02, -0.08]}"#,
+    );
+    let bent = read_recording(&dir, &ReadOptions::default()).expect("reads");
+    let again = dir.with_file_name("S01_L_H_again");
+    write_recording(&again, &bent).expect("write");
+    let written: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(again.join("meta.json")).expect("meta"))
+            .expect("json");
+    assert!(
+        written["intrinsics"]
+            .get("lens_distortion_center")
+            .is_none(),
+        "{written}"
+    );
+    let reread = read_recording(&again, &ReadOptions::default()).expect("reads");
+    assert!(!reread.meta.rectified);
+    assert_eq!(
+        reread.frames[0].depth.depth_m.len(),
+        bent.frames[0].depth.depth_m.len()
+    );
+    let same = reread.frames[0]
+        .depth
+        .depth_m
+        .iter()
+        .zip(&bent.frames[0].depth.depth_m)
+        .all(|(x, y)| x == y || (x.is_nan() && y.is_nan()));
+    assert!(same, "rectified twice");
     fs::remove_file(dir.join("meta.json")).expect("remove");
     let unrectified = read_recording(&dir, &ReadOptions::default()).expect("reads");
     for (a, b) in rec.frames.iter().zip(&unrectified.frames) {
