@@ -154,6 +154,28 @@ impl LensDistortion {
             .fold(0.0, f64::max)
     }
 
+    /// How far apart the two tables are from being each other's inverse:
+    /// the largest distance, pixels, between a point and where undistorting
+    /// its distorted place puts it, along a radius from the centre, where
+    /// both tables are sampled (both radii within `r_max`). Tables iOS gives agree to a small fraction of a
+    /// pixel; a pair from two devices or sizes does not.
+    pub fn round_trip_error_px(&self) -> f64 {
+        let r_max = self.max_radius_px();
+        let [cx, cy] = self.center_px;
+        let steps = 4 * self.lookup_table.len().max(self.inverse_lookup_table.len());
+        // Only where both tables are sampled: radii up to r_max on both sides.
+        (0..=steps)
+            .filter_map(|i| {
+                let r = r_max * i as f64 / steps as f64;
+                let (u, v) = self.distort(cx + r, cy);
+                ((u - cx).hypot(v - cy) <= r_max).then(|| {
+                    let (u, v) = self.undistort(u, v);
+                    (u - cx - r).hypot(v - cy)
+                })
+            })
+            .fold(0.0, f64::max)
+    }
+
     fn apply(&self, table: &[f64], u: f64, v: f64) -> (f64, f64) {
         let [cx, cy] = self.center_px;
         let (dx, dy) = (u - cx, v - cy);
@@ -263,7 +285,17 @@ mod tests {
             // The inverse table is itself piecewise linear: exact at its
             // samples, within a small fraction of a pixel between them.
             assert!(worst < 0.02, "round trip off by {worst} px");
+            // Out to the corner radius, between samples: under 0.1 px.
+            assert!(
+                model.round_trip_error_px() < 0.1,
+                "{}",
+                model.round_trip_error_px()
+            );
         }
+        // Tables of two different lenses: far from each other's inverse.
+        let mut mixed = barrel();
+        mixed.inverse_lookup_table = vec![0.0; 8];
+        assert!(mixed.round_trip_error_px() > 1.0);
     }
 
     #[test]

@@ -206,6 +206,20 @@ fn bad_lens_distortion_in_meta_json() {
         report.notes
     );
     assert!(rec.meta.rectified);
+    // Two tables that are not each other's inverse: read, and said.
+    meta(
+        r#"{"lens_distortion_center": [322, 238], "lens_distortion_lookup_table": [0, -0.02, -0.08], "inverse_lens_distortion_lookup_table": [0, 0, 0]}"#,
+    );
+    let (_, report) =
+        f2e_io::read_recording_with_report(&dir, &ReadOptions::default()).expect("reads");
+    assert!(
+        report
+            .notes
+            .iter()
+            .any(|n| n.contains("each other's inverse")),
+        "{:?}",
+        report.notes
+    );
     // Written back, the frames are pinhole: the tables are left out, so a
     // reader does not rectify them twice.
     meta(
