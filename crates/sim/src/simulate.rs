@@ -237,14 +237,9 @@ fn plan(cfg: &SimConfig, scene: &Scene) -> Result<Plan, SimError> {
 }
 
 /// Renders the `i`-th frame taken (`plan.shots[i]`), written as frame `i`.
-fn render_frame(
-    cfg: &SimConfig,
-    scene: &Scene,
-    plan: &Plan,
-    i: usize,
-    camera: &PinholeCamera,
-    distortion: Option<&LensDistortion>,
-) -> (Frame, Se3) {
+fn render_frame(cfg: &SimConfig, p: &Prepared, i: usize) -> (Frame, Se3) {
+    let (scene, plan, camera) = (&p.scene, &p.plan, &p.camera);
+    let distortion = p.distortion.as_ref();
     let (k, t) = plan.shots[i];
     let pose = plan.path.traj().world_from_camera(t);
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, "frame", k as u64));
@@ -520,14 +515,7 @@ pub fn simulate_in_memory_with_scene(
     let mut frames = Vec::with_capacity(p.plan.shots.len());
     let mut poses = Vec::with_capacity(p.plan.shots.len());
     for i in 0..p.plan.shots.len() {
-        let (frame, pose) = render_frame(
-            config,
-            &p.scene,
-            &p.plan,
-            i,
-            &p.camera,
-            p.distortion.as_ref(),
-        );
+        let (frame, pose) = render_frame(config, &p, i);
         poses.push((frame.timestamp_ns as f64 * 1e-9, pose));
         frames.push(frame);
     }
@@ -592,14 +580,7 @@ pub fn simulate_with_scene(
     let mut render_s = 0.0;
     for i in 0..shots {
         let t = Instant::now();
-        let (frame, pose) = render_frame(
-            config,
-            &p.scene,
-            &p.plan,
-            i,
-            &p.camera,
-            p.distortion.as_ref(),
-        );
+        let (frame, pose) = render_frame(config, &p, i);
         render_s += t.elapsed().as_secs_f64();
         valid += frame.depth.depth_m.iter().filter(|d| d.is_finite()).count();
         total += frame.depth.depth_m.len();
