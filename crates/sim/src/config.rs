@@ -151,6 +151,8 @@ pub struct CameraConfig {
     /// magnification of the rectilinear image at its farthest corner
     /// (negative: barrel). Written to `meta.json` as iOS reports it. Default
     /// 0 (a perfect pinhole); real TrueDepth frames are not rectified.
+    /// `simulate_in_memory` returns the frames as captured, distortion and
+    /// all; the folder `simulate` writes is rectified by its reader.
     pub lens_distortion_at_corner: f64,
 }
 

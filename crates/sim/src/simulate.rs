@@ -395,7 +395,8 @@ fn truth_json(
     })
 }
 
-fn meta_json(cfg: &SimConfig, plan: &Plan) -> serde_json::Value {
+fn meta_json(cfg: &SimConfig, p: &Prepared) -> serde_json::Value {
+    let plan = &p.plan;
     let flange = match &plan.path {
         Path3::Robot(s) => Some(mat_rows(&s.flange_from_camera)),
         Path3::Hand(_) => None,
@@ -417,7 +418,7 @@ fn meta_json(cfg: &SimConfig, plan: &Plan) -> serde_json::Value {
         meta["robot"] = serde_json::json!("niryo-ned");
     }
     // The tables at the intrinsics' reference size, as iOS reports them.
-    if let Ok(Some(d)) = lens_distortion(cfg) {
+    if let Some(d) = &p.distortion {
         let d = d.scaled_to(rgb_w, rgb_h);
         meta["intrinsics"]["lens_distortion_center"] = serde_json::json!(d.center_px);
         meta["intrinsics"]["lens_distortion_lookup_table"] = serde_json::json!(d.lookup_table);
@@ -432,7 +433,9 @@ struct Prepared {
     scene: Scene,
     plan: Plan,
     camera: PinholeCamera,
-    /// The lens distortion both images carry, at the depth map's size.
+    /// The lens distortion both images carry, at the depth map's size
+    /// (frames rendered in memory keep it: only a reader of the written
+    /// recording rectifies them).
     distortion: Option<LensDistortion>,
     scene_s: f64,
 }
@@ -525,7 +528,7 @@ pub fn simulate_in_memory_with_scene(
         Some((s, t)) => (Some(s), Some(t)),
         None => (None, None),
     };
-    let meta = meta_json(config, &p.plan);
+    let meta = meta_json(config, &p);
     let recording = Recording {
         name: Some(RecordingName {
             label: config.subject.clone(),
@@ -615,7 +618,7 @@ pub fn simulate_with_scene(
         &gt.truth,
     )
     .map_err(werr)?;
-    writer.finish(&meta_json(config, &p.plan)).map_err(werr)?;
+    writer.finish(&meta_json(config, &p)).map_err(werr)?;
     Ok(SimSummary {
         out_dir: out_dir.to_path_buf(),
         frames: shots,

@@ -70,7 +70,10 @@ impl LensDistortion {
             Some(t) => t,
             None => model.invert(&model.lookup_table),
         };
-        model.validate()?;
+        check_table(
+            "inverse lens distortion lookup table",
+            &model.inverse_lookup_table,
+        )?;
         Ok(model)
     }
 
@@ -148,9 +151,11 @@ impl LensDistortion {
     /// pixels (at the sample radii up to the farthest corner).
     pub fn max_displacement_px(&self) -> f64 {
         let r_max = self.max_radius_px();
-        let n = self.lookup_table.len();
-        (0..n)
-            .map(|i| (r_max * i as f64 / (n - 1) as f64 * self.lookup_table[i]).abs())
+        let last = self.lookup_table.len().saturating_sub(1).max(1) as f64;
+        self.lookup_table
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (r_max * i as f64 / last * m).abs())
             .fold(0.0, f64::max)
     }
 
@@ -220,7 +225,14 @@ impl LensDistortion {
 /// Apple's lookup: the table's value at `r / r_max` of its length, linearly
 /// interpolated; the last value at and beyond `r_max`.
 fn magnification(table: &[f64], r: f64, r_max: f64) -> f64 {
-    let last = table.len() - 1;
+    // A model built by hand (public fields) may hold fewer than the 2
+    // samples `new` requires: none is no distortion, one a constant.
+    let Some(last) = table.len().checked_sub(1) else {
+        return 0.0;
+    };
+    if last == 0 {
+        return table[0];
+    }
     // At or beyond r_max, or a NaN radius: the last value.
     if r.partial_cmp(&r_max) != Some(std::cmp::Ordering::Less) {
         return table[last];

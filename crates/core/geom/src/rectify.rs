@@ -261,7 +261,7 @@ mod tests {
 
     #[test]
     fn a_depth_edge_is_not_interpolated() {
-        let d = barrel(0.01);
+        let d = barrel(-0.01);
         let (w, h) = (64, 48);
         // Left half at 0.25 m, right half at 0.40 m, a hole in the middle.
         let mut depth: Vec<f32> = (0..w * h)
@@ -275,7 +275,11 @@ mod tests {
         for z in fixed.iter().filter(|z| z.is_finite()) {
             assert!(*z == 0.25 || *z == 0.40, "{z} invented at the edge");
         }
-        assert!(fixed.iter().filter(|z| z.is_nan()).count() >= 1);
+        // The hole stays a hole the size of a pixel or two (a pixel whose
+        // four neighbours take it in reads its nearest pixel instead); a
+        // barrel lens leaves no rectified pixel outside the image.
+        let holes = fixed.iter().filter(|z| z.is_nan()).count();
+        assert!((1..=4).contains(&holes), "{holes} holes");
         assert!(map.depth(&depth[1..], 0.02).is_err());
     }
 

@@ -13,10 +13,10 @@ use crate::error::{IoError, read_bytes, read_text};
 use crate::imu_file::{infer_accel_unit, parse_imu_file, parse_imu_time_file, sample_from_columns};
 use crate::intrinsics_file::{MatrixLayout, camera_for, parse_intrinsics, reference_grid};
 use crate::joints_file::parse_joints_file;
-use crate::meta::{AccelUnit, DepthQuantity, MetaHints, read_meta};
+use crate::meta::{AccelUnit, DepthQuantity, LensDistortionHint, MetaHints, read_meta};
 use crate::recording::{Capture, DepthMap, Frame, ImuSample, JointSample, Recording, RgbImage};
 use crate::recording_name::parse_recording_name;
-use crate::rectification::RectifyCache;
+use crate::rectification::RectifyMaps;
 use crate::time_unit::{RawTime, TimeUnit, decode_time_slots, infer_time_unit};
 use f2e_geom::PinholeCamera;
 use rayon::prelude::*;
@@ -291,14 +291,9 @@ fn read_frames(
     report: &mut ReadReport,
     warnings: &mut Vec<String>,
 ) -> Result<Vec<Frame>, IoError> {
-    let rectify = hints
-        .lens_distortion
-        .clone()
-        .filter(|_| options.rectify)
-        .map(RectifyCache::new);
     let results: Vec<Result<DecodedFrame, IoError>> = frames
         .par_iter()
-        .map(|f| decode_frame(f, options, hints, rectify.as_ref()))
+        .map(|f| decode_frame(f, options, hints))
         .collect();
     let mut decoded: Vec<DecodedFrame> = Vec::with_capacity(results.len());
     let mut first_error = None;
@@ -316,6 +311,9 @@ fn read_frames(
         && let Some(e) = first_error
     {
         return Err(e);
+    }
+    if let Some(hint) = hints.lens_distortion.as_ref().filter(|_| options.rectify) {
+        rectify_frames(hint, frames, &mut decoded)?;
     }
     if let Some(first) = decoded.first() {
         report.depth_size = Some((first.depth.width, first.depth.height));
@@ -389,11 +387,43 @@ fn read_frames(
     Ok(out)
 }
 
+/// Rectifies the decoded frames with `meta.json`'s lens distortion: the maps
+/// first (one per reference grid and image size), then every frame in
+/// parallel. A distortion that fits no frame's grid is the recording's error.
+fn rectify_frames(
+    hint: &LensDistortionHint,
+    frames: &[CompleteFrame],
+    decoded: &mut [DecodedFrame],
+) -> Result<(), IoError> {
+    let meta_path = frames
+        .first()
+        .and_then(|f| f.intrinsics.parent())
+        .map(|d| d.join("meta.json"))
+        .unwrap_or_default();
+    let needs = decoded.iter().flat_map(|d| {
+        let depth = (d.reference, d.depth.width, d.depth.height);
+        let image = d
+            .image
+            .as_ref()
+            .map(|im| (d.reference, im.width, im.height));
+        std::iter::once(depth).chain(image)
+    });
+    let maps = RectifyMaps::build(hint, needs).map_err(|m| IoError::malformed(&meta_path, m))?;
+    decoded
+        .par_iter_mut()
+        .map(|d| {
+            let note = maps.rectify(d.reference, &mut d.depth, d.image.as_mut())?;
+            d.notes.push(note);
+            Ok(())
+        })
+        .collect::<Result<(), String>>()
+        .map_err(|m| IoError::malformed(&meta_path, m))
+}
+
 fn decode_frame(
     f: &CompleteFrame,
     options: &ReadOptions,
     hints: &MetaHints,
-    rectify: Option<&RectifyCache>,
 ) -> Result<DecodedFrame, IoError> {
     let mut notes = Vec::new();
     let (image, image_size) = read_image(&f.image, options.load_images)?;
@@ -438,13 +468,6 @@ fn decode_frame(
     }
     let camera = camera_for(&raw, reference, depth_size)
         .map_err(|m| IoError::malformed(&f.intrinsics, m))?;
-    let mut image = image;
-    if let Some(cache) = rectify {
-        let note = cache
-            .rectify(reference, &mut depth, image.as_mut())
-            .map_err(|m| IoError::malformed(&f.intrinsics, m))?;
-        notes.push(note);
-    }
     let time_bytes = read_bytes(&f.time)?;
     let time_slot: [u8; 8] = time_bytes.as_slice().try_into().map_err(|_| {
         IoError::malformed(

@@ -34,7 +34,8 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     )?;
     let options = f2e_io::ReadOptions {
         load_images: false,
-        ..Default::default()
+        max_depth_m: config.read.max_depth_m,
+        rectify: config.read.rectify,
     };
     let anatomy = plug_anatomy(&args.result, &ear, &config.earplug)?;
     let plug = match &anatomy {

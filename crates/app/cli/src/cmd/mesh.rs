@@ -34,7 +34,7 @@ pub struct MeshArgs {
     /// (the crop `fit2ear reconstruct` uses).
     #[arg(long, default_value_t = f2e_pipeline::reconstruct::EAR_CROP_RADIUS_M * 1e3)]
     pub radius_mm: f64,
-    /// A TOML file with `[tsdf]` and `[ear_model]` tables overriding the defaults.
+    /// A TOML file with `[read]`, `[tsdf]` and `[ear_model]` tables overriding the defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Use every n-th frame only.
@@ -46,6 +46,7 @@ pub struct MeshArgs {
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 struct MeshConfig {
+    read: f2e_pipeline::config::ReadConfig,
     tsdf: TsdfConfig,
     ear_model: EarModelConfig,
 }
@@ -87,7 +88,8 @@ pub fn run(args: MeshArgs) -> anyhow::Result<()> {
     }
     let options = f2e_io::ReadOptions {
         load_images: config.tsdf.integrate_color,
-        ..f2e_io::ReadOptions::default()
+        max_depth_m: config.read.max_depth_m,
+        rectify: config.read.rectify,
     };
     let recording = f2e_io::read_recording(&args.recording, &options)
         .with_context(|| format!("reading recording {}", args.recording.display()))?;

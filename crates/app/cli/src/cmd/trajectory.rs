@@ -53,7 +53,8 @@ pub fn run(args: TrajectoryArgs) -> anyhow::Result<()> {
     }
     let options = f2e_io::ReadOptions {
         load_images: false,
-        ..Default::default()
+        max_depth_m: config.read.max_depth_m,
+        rectify: config.read.rectify,
     };
     let rec = f2e_io::read_recording(&args.recording, &options)
         .with_context(|| format!("reading recording {}", args.recording.display()))?;
