@@ -6,13 +6,18 @@
 # focal length, a farther or shorter sweep, a distorting lens (barrel, 3 % at
 # the corners, its tables in meta.json as iOS gives them: `lens` reads the
 # frames rectified, as `reconstruct` does by default; `lensraw` the same
-# recordings as captured, `read.rectify = false`). One row per variant and capture:
+# recordings as captured, `read.rectify = false`), iOS's depth filtering
+# (`filtered`: holes grown shut, smoothed, blended over time;
+# `filterspace` without the temporal part, `filtertime` with it alone), an
+# IMU whose axes misread by 0.3-1 % (`imuscale`) or that loses 10 % of its
+# samples (`imudrop`). One row per variant and capture:
 # ATE (mm), ear Chamfer (mm), completeness at 0.5 mm, IMU-offset error (ms),
-# plug checks and volume, seconds. Recordings are cached in bench/robustness/.data.
+# plug checks and volume, the plug's canal entrance and axis against the
+# true canal's, seconds. Recordings are cached in bench/robustness/.data.
 #
 #   bench/robustness/sweep.sh [SEED] [VARIANTS...]
 #
-# Variants: default jitter drop jitterdrop hz30 res320 noise2x drift fx520 far arc160 lens lensraw
+# Variants: default jitter drop jitterdrop hz30 res320 noise2x drift fx520 far arc160 lens lensraw filtered filterspace filtertime imuscale imudrop
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
@@ -42,12 +47,18 @@ sim_toml() {
     far) printf '[trajectory]\ndistance_m = 0.28\n' ;;
     arc160) printf '[trajectory]\narc_deg = 160.0\n' ;;
     lens | lensraw) printf '[camera]\nlens_distortion_at_corner = -0.03\n' ;;
+    filtered) printf '[noise.filter]\nenabled = true\n' ;;
+    filterspace) printf '[noise.filter]\nenabled = true\ntemporal_weight = 0.0\nhold_frames = 0\n' ;;
+    filtertime) printf '[noise.filter]\nenabled = true\nsmoothing_radius_px = 0.0\nfill_rings_px = 0.0\n' ;;
+    # IMU variants add keys to the [imu] table above.
+    imuscale) printf 'gyro_scale_error = [0.005, -0.004, 0.003]\naccel_scale_error = [0.01, -0.008, 0.006]\n' ;;
+    imudrop) printf 'sample_drop_probability = 0.1\n' ;;
     *) echo "unknown variant $1" >&2; exit 2 ;;
   esac
 }
 
-echo "| variant | capture | frames | ATE mm | Chamfer mm | compl. 0.5 mm | IMU offset err ms | plug ok | plug mm3 | s |"
-echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+echo "| variant | capture | frames | ATE mm | Chamfer mm | compl. 0.5 mm | IMU offset err ms | plug ok | plug mm3 | entrance mm | axis deg | s |"
+echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
 for v in $variants; do
   for capture in robot hand; do
     # lensraw reads lens's recordings another way.
@@ -76,7 +87,7 @@ n = sum(1 for f in os.listdir(rec) if f.startswith("depth_"))
 try:
     d = json.load(open(path))
 except (OSError, ValueError):
-    print(f"| {v} | {cap} | {n} | failed | | | | | | {float(secs):.1f} |"); sys.exit()
+    print(f"| {v} | {cap} | {n} | failed | | | | | | | | {float(secs):.1f} |"); sys.exit()
 e = d.get("eval") or {}
 ate = (e.get("trajectory") or {}).get("ate_m", {}).get("rmse")
 s = e.get("surface") or {}
@@ -92,8 +103,10 @@ try:
         dt = f"{abs(c['imu_time_offset_ns'] - t['imu_time_offset_ns']) * 1e-6:.1f}"
 except (OSError, ValueError, KeyError):
     pass
+an = e.get("anatomy") or {}
 f = lambda x, k=1e3, p=3: "-" if x is None else f"{x * k:.{p}f}"
-print(f"| {v} | {cap} | {n} | {f(ate)} | {f(s.get('chamfer_m'))} | {f(c05, 100, 1)} | {dt} | {'yes' if ok else 'NO'} | {f(ep.get('volume_mm3'), 1, 0)} | {float(secs):.1f} |")
+print(f"| {v} | {cap} | {n} | {f(ate)} | {f(s.get('chamfer_m'))} | {f(c05, 100, 1)} | {dt} | {'yes' if ok else 'NO'} | {f(ep.get('volume_mm3'), 1, 0)} "
+      f"| {f(an.get('entrance_error_m'), 1e3, 2)} | {f(an.get('axis_error_deg'), 1, 1)} | {float(secs):.1f} |")
 PY
   done
 done

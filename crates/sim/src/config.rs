@@ -211,6 +211,54 @@ pub struct DepthNoiseConfig {
     pub scale_drift_per_sequence: f64,
     /// Standard deviation of the colour sensor noise, in 8-bit levels.
     pub rgb_noise_levels: f64,
+    /// iOS depth filtering (`[noise.filter]`), off by default as in Apple's
+    /// streaming sample.
+    pub filter: DepthFilterConfig,
+}
+
+/// What iOS does to TrueDepth depth when `AVCaptureDepthDataOutput
+/// .isFilteringEnabled` is on (its default): holes filled and depth smoothed
+/// spatially and over time, guided by the colour image (Apple's
+/// `AVDepthData.isDepthDataFiltered` doc). Apple does not publish the
+/// filter; this model of it is **UNVERIFIED**: an edge-preserving
+/// colour-guided smoothing, a per-pixel blend with the previous output
+/// (no motion compensation, so moving surfaces lag), depth held through a
+/// few frames of dropout, and holes grown shut from their rims.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DepthFilterConfig {
+    /// Filter at all.
+    pub enabled: bool,
+    /// Radius of the spatial smoothing window, pixels at 640 width.
+    pub smoothing_radius_px: f64,
+    /// Neighbours farther in depth than this fraction of z are not mixed in.
+    pub smoothing_range_fraction: f64,
+    /// Colour similarity of the guide, standard deviation in 8-bit levels.
+    pub colour_sigma_levels: f64,
+    /// Weight of the previous output in the temporal blend (0 = none).
+    pub temporal_weight: f64,
+    /// The blend only where the two frames agree within this fraction of z.
+    pub temporal_max_change_fraction: f64,
+    /// A pixel that drops out keeps its last depth for this many frames.
+    pub hold_frames: u32,
+    /// Holes are grown shut by this many one-pixel rings (at 640 width):
+    /// holes up to twice as wide are filled.
+    pub fill_rings_px: f64,
+}
+
+impl Default for DepthFilterConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            smoothing_radius_px: 2.0,
+            smoothing_range_fraction: 0.01,
+            colour_sigma_levels: 12.0,
+            temporal_weight: 0.5,
+            temporal_max_change_fraction: 0.01,
+            hold_frames: 2,
+            fill_rings_px: 12.0,
+        }
+    }
 }
 
 impl Default for DepthNoiseConfig {
@@ -233,6 +281,7 @@ impl Default for DepthNoiseConfig {
             projector_in_camera_m: [0.025, 0.0, 0.0],
             scale_drift_per_sequence: 0.0,
             rgb_noise_levels: 2.0,
+            filter: DepthFilterConfig::default(),
         }
     }
 }
@@ -309,6 +358,14 @@ pub struct ImuConfig {
     pub p_camera_in_imu_m: [f64; 3],
     /// Small misalignment of the camera to the ideal landscape axes (rotation vector), rad.
     pub camera_misalignment_rad: [f64; 3],
+    /// Scale-factor error of each gyroscope axis (0.005: reads 0.5 % high);
+    /// UNVERIFIED for iPhones (factory-calibrated MEMS), 0 by default.
+    pub gyro_scale_error: [f64; 3],
+    /// Scale-factor error of each accelerometer axis; 0 by default.
+    pub accel_scale_error: [f64; 3],
+    /// Probability that a sample never reaches the file (a busy phone);
+    /// the others keep their timestamps. 0 by default.
+    pub sample_drop_probability: f64,
 }
 
 impl Default for ImuConfig {
@@ -328,6 +385,9 @@ impl Default for ImuConfig {
             time_offset_ns: 0,
             p_camera_in_imu_m: [0.004, 0.008, -0.003],
             camera_misalignment_rad: [0.004, -0.006, 0.003],
+            gyro_scale_error: [0.0; 3],
+            accel_scale_error: [0.0; 3],
+            sample_drop_probability: 0.0,
         }
     }
 }

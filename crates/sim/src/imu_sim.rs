@@ -79,6 +79,15 @@ pub struct ImuSimulation {
     pub hard_iron_ut: Vec3,
 }
 
+/// `v` read by axes with these scale-factor errors.
+fn scaled(v: &Vec3, error: &[f64; 3]) -> Vec3 {
+    Vec3::new(
+        v.x * (1.0 + error[0]),
+        v.y * (1.0 + error[1]),
+        v.z * (1.0 + error[2]),
+    )
+}
+
 fn gauss3(rng: &mut impl Rng) -> Vec3 {
     Vec3::new(
         rng.sample(StandardNormal),
@@ -125,22 +134,27 @@ pub fn simulate_imu(
         let r_wi = kin.world_from_imu.rotation;
         let r_iw = r_wi.inverse();
         let specific_force = r_iw * (kin.accel_in_world - gravity);
-        let accel = specific_force + ba + gauss3(rng) * sa;
-        let gyro = kin.omega_in_imu + bg + gauss3(rng) * sg;
+        let accel = scaled(&specific_force, &cfg.accel_scale_error) + ba + gauss3(rng) * sa;
+        let gyro = scaled(&kin.omega_in_imu, &cfg.gyro_scale_error) + bg + gauss3(rng) * sg;
         let user = r_iw * kin.accel_in_world + gauss3(rng) * sa;
         let magnetic =
             r_iw * Vec3::from(EARTH_FIELD_UT) + hard_iron + gauss3(rng) * cfg.magnetometer_noise_ut;
         let attitude = r_wi * So3::exp(&(gauss3(rng) * cfg.attitude_noise_rad));
-        out.samples.push(ImuSample {
-            timestamp_ns: frame_clock_origin_ns + (t * 1e9).round() as i64 + cfg.time_offset_ns,
-            accel_mps2: accel,
-            gyro_radps: gyro,
-            magnetic_ut: magnetic,
-            attitude_xyzw: attitude.to_xyzw(),
-            user_accel_mps2: user,
-        });
-        out.accel_bias_mps2.push(ba);
-        out.gyro_bias_radps.push(bg);
+        // Drawn only when asked for, so the defaults keep every other stream.
+        let dropped =
+            cfg.sample_drop_probability > 0.0 && rng.random::<f64>() < cfg.sample_drop_probability;
+        if !dropped {
+            out.samples.push(ImuSample {
+                timestamp_ns: frame_clock_origin_ns + (t * 1e9).round() as i64 + cfg.time_offset_ns,
+                accel_mps2: accel,
+                gyro_radps: gyro,
+                magnetic_ut: magnetic,
+                attitude_xyzw: attitude.to_xyzw(),
+                user_accel_mps2: user,
+            });
+            out.accel_bias_mps2.push(ba);
+            out.gyro_bias_radps.push(bg);
+        }
         ba += gauss3(rng) * swa;
         bg += gauss3(rng) * swg;
     }

@@ -30,6 +30,7 @@
 pub mod bvh;
 pub mod color_render;
 pub mod config;
+pub mod depth_filter;
 pub mod depth_noise;
 pub mod ear_shape;
 pub mod error;
@@ -44,8 +45,8 @@ pub mod subject;
 pub mod trajectory;
 
 pub use config::{
-    CameraConfig, DepthNoiseConfig, ImuConfig, RobotConfig, ShapeConfig, SimConfig,
-    TrajectoryConfig,
+    CameraConfig, DepthFilterConfig, DepthNoiseConfig, ImuConfig, RobotConfig, ShapeConfig,
+    SimConfig, TrajectoryConfig,
 };
 pub use ear_shape::EarShape;
 pub use error::SimError;

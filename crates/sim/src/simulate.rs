@@ -5,7 +5,8 @@
 
 use crate::color_render::render_rgb;
 use crate::config::SimConfig;
-use crate::depth_noise::sense_depth;
+use crate::depth_filter::DepthFilter;
+use crate::depth_noise::{round_to_f16, sense_depth};
 use crate::error::SimError;
 use crate::head_mesh::Material;
 use crate::imu_sim::{ImuSimulation, imu_from_camera, simulate_imu};
@@ -284,6 +285,44 @@ fn render_frame(cfg: &SimConfig, p: &Prepared, i: usize) -> (Frame, Se3) {
     (frame, pose)
 }
 
+/// The frames as the phone delivers them: rendered in the order taken,
+/// through iOS's depth filter when `noise.filter` turns it on.
+struct FrameStream<'a> {
+    cfg: &'a SimConfig,
+    prepared: &'a Prepared,
+    filter: Option<DepthFilter>,
+}
+
+impl<'a> FrameStream<'a> {
+    fn new(cfg: &'a SimConfig, prepared: &'a Prepared) -> Self {
+        let filter = cfg.noise.filter.enabled.then(|| {
+            DepthFilter::new(
+                &cfg.noise.filter,
+                prepared.camera.width,
+                prepared.camera.height,
+            )
+        });
+        Self {
+            cfg,
+            prepared,
+            filter,
+        }
+    }
+
+    /// The `i`-th frame taken; frames must be asked for in order.
+    fn frame(&mut self, i: usize) -> (Frame, Se3) {
+        let (mut frame, pose) = render_frame(self.cfg, self.prepared, i);
+        if let Some(filter) = &mut self.filter {
+            let mut depth = filter.apply(&frame.depth.depth_m, frame.image.as_ref());
+            if self.cfg.noise.quantize_float16 {
+                depth.iter_mut().for_each(|z| *z = round_to_f16(*z));
+            }
+            frame.depth.depth_m = depth;
+        }
+        (frame, pose)
+    }
+}
+
 fn joint_log(cfg: &SimConfig, plan: &Plan) -> Option<(Vec<JointSample>, Vec<[f64; 6]>)> {
     let Path3::Robot(sweep) = &plan.path else {
         return None;
@@ -407,7 +446,8 @@ fn meta_json(cfg: &SimConfig, p: &Prepared) -> serde_json::Value {
         "format": "fit2ear-recording/1",
         "device": "iPhone 11 Pro (simulated by f2e_sim)",
         "depth": {"width": cfg.camera.width, "height": cfg.camera.height, "encoding": "float32", "unit": "m",
-                  "invalid": if cfg.invalid_as_zero { "0" } else { "NaN" }},
+                  "invalid": if cfg.invalid_as_zero { "0" } else { "NaN" },
+                  "filtered": cfg.noise.filter.enabled},
         "intrinsics": {"reference_width": rgb_w, "reference_height": rgb_h},
         "time_unit": "ns",
         "imu": {"acceleration_unit": "g", "encoding": "binary", "rate_hz": cfg.imu.rate_hz},
@@ -517,8 +557,9 @@ pub fn simulate_in_memory_with_scene(
     let p = prepare(config, scene)?;
     let mut frames = Vec::with_capacity(p.plan.shots.len());
     let mut poses = Vec::with_capacity(p.plan.shots.len());
+    let mut stream = FrameStream::new(config, &p);
     for i in 0..p.plan.shots.len() {
-        let (frame, pose) = render_frame(config, &p, i);
+        let (frame, pose) = stream.frame(i);
         poses.push((frame.timestamp_ns as f64 * 1e-9, pose));
         frames.push(frame);
     }
@@ -550,6 +591,7 @@ pub fn simulate_in_memory_with_scene(
             incomplete: false,
             // Frames as captured: a distorting lens stays in them (and in `raw`).
             rectified: false,
+            depth_filtered: Some(config.noise.filter.enabled),
             raw: meta,
         },
         warnings: Vec::new(),
@@ -581,9 +623,10 @@ pub fn simulate_with_scene(
     let mut poses = Vec::with_capacity(shots);
     let (mut valid, mut total) = (0usize, 0usize);
     let mut render_s = 0.0;
+    let mut stream = FrameStream::new(config, &p);
     for i in 0..shots {
         let t = Instant::now();
-        let (frame, pose) = render_frame(config, &p, i);
+        let (frame, pose) = stream.frame(i);
         render_s += t.elapsed().as_secs_f64();
         valid += frame.depth.depth_m.iter().filter(|d| d.is_finite()).count();
         total += frame.depth.depth_m.len();

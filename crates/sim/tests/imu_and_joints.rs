@@ -242,3 +242,43 @@ fn an_irregular_stream_is_stamped_with_the_times_the_frames_were_taken() {
         "irregular stream: {pos} m, {rot} rad"
     );
 }
+
+/// Scale-factor errors scale each axis's reading and nothing else; dropped
+/// samples leave the others on their clock ticks, bias and all.
+#[test]
+fn imu_scale_errors_and_dropped_samples() {
+    let mut cfg = tiny(SimConfig::hand_default(24), 5);
+    quiet_imu(&mut cfg);
+    cfg.imu.gyro_bias_sigma_radps = 0.0;
+    cfg.imu.accel_bias_sigma_mps2 = 0.0;
+    let (exact, _) = simulate_in_memory(&cfg).expect("simulate");
+    let mut scaled = cfg.clone();
+    scaled.imu.gyro_scale_error = [0.005, -0.004, 0.003];
+    scaled.imu.accel_scale_error = [0.01, -0.008, 0.006];
+    let (rec, _) = simulate_in_memory(&scaled).expect("simulate scaled");
+    assert_eq!(rec.imu.len(), exact.imu.len());
+    for (a, b) in exact.imu.iter().zip(&rec.imu) {
+        assert_eq!(a.timestamp_ns, b.timestamp_ns);
+        for k in 0..3 {
+            let want_g = a.gyro_radps[k] * (1.0 + scaled.imu.gyro_scale_error[k]);
+            let want_a = a.accel_mps2[k] * (1.0 + scaled.imu.accel_scale_error[k]);
+            assert!((b.gyro_radps[k] - want_g).abs() < 1e-12, "gyro axis {k}");
+            assert!((b.accel_mps2[k] - want_a).abs() < 1e-9, "accel axis {k}");
+        }
+    }
+    let mut dropping = cfg.clone();
+    dropping.imu.sample_drop_probability = 0.1;
+    let (rec, _) = simulate_in_memory(&dropping).expect("simulate dropping");
+    let lost = 1.0 - rec.imu.len() as f64 / exact.imu.len() as f64;
+    assert!(lost > 0.05 && lost < 0.15, "lost {lost}");
+    assert!(
+        rec.imu
+            .windows(2)
+            .all(|w| w[1].timestamp_ns > w[0].timestamp_ns)
+    );
+    for s in &rec.imu {
+        let e = exact.imu.iter().find(|e| e.timestamp_ns == s.timestamp_ns);
+        let e = e.expect("a kept sample is on its tick");
+        assert!((e.gyro_radps - s.gyro_radps).norm() < 1e-12);
+    }
+}

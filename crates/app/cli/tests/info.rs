@@ -33,7 +33,9 @@ fn write(dir: &Path, frames: u32, rate_hz: f64, dw: u32, dh: u32, joints: bool, 
     for n in 0..frames {
         let depth_m = (0..dw * dh)
             .map(|i| {
-                if i.is_multiple_of(4) {
+                // A quarter of the pixels without depth, each alone (raw
+                // depth's small holes: no filtering warning).
+                if (i + i / dw).is_multiple_of(4) {
                     f32::NAN
                 } else {
                     0.2 + 0.1 * (i % dw) as f32 / dw as f32

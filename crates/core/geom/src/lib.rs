@@ -23,6 +23,7 @@
 
 pub mod alignment;
 pub mod camera;
+pub mod depth_holes;
 pub mod error;
 pub mod lens_distortion;
 pub mod lie;
@@ -38,6 +39,7 @@ pub mod types;
 pub mod voxel_downsample;
 
 pub use camera::PinholeCamera;
+pub use depth_holes::count_enclosed_holes;
 pub use error::GeomError;
 pub use lens_distortion::LensDistortion;
 pub use lie::{Se3, So3};

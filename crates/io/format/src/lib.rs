@@ -33,6 +33,7 @@
 
 pub mod atomic;
 pub mod depth_file;
+mod depth_filtering;
 pub mod error;
 pub mod groundtruth;
 pub mod imu_file;

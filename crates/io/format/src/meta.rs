@@ -113,10 +113,27 @@ pub fn read_meta(path: &Path) -> Result<(RecordingMeta, MetaHints), IoError> {
             .and_then(Value::as_bool)
             .unwrap_or(false),
         rectified: false,
+        depth_filtered: depth_filtered(path, &raw)?,
         raw: raw.clone(),
     };
     let hints = hints_from(path, &raw)?;
     Ok((meta, hints))
+}
+
+/// Keys that say whether the phone filtered the depth: ours and Apple's
+/// (`AVDepthData.isDepthDataFiltered`), under `depth`.
+pub const DEPTH_FILTERED_KEYS: [&str; 3] =
+    ["filtered", "is_depth_data_filtered", "isDepthDataFiltered"];
+
+fn depth_filtered(path: &Path, raw: &Value) -> Result<Option<bool>, IoError> {
+    for key in DEPTH_FILTERED_KEYS {
+        if let Some(v) = raw.get("depth").and_then(|d| d.get(key)) {
+            return v.as_bool().map(Some).ok_or_else(|| {
+                IoError::malformed(path, format!("depth.{key} must be true or false, not {v}"))
+            });
+        }
+    }
+    Ok(None)
 }
 
 fn hints_from(path: &Path, raw: &Value) -> Result<MetaHints, IoError> {

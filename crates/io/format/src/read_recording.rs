@@ -9,6 +9,7 @@
 //! stop the read (a frame missing a file) go to [`Recording::warnings`].
 
 use crate::depth_file::{decode_depth, infer_depth_layout};
+use crate::depth_filtering::depth_filtering_warning;
 use crate::error::{IoError, read_bytes, read_text};
 use crate::imu_file::{infer_accel_unit, parse_imu_file, parse_imu_time_file, sample_from_columns};
 use crate::intrinsics_file::{MatrixLayout, camera_for, parse_intrinsics, reference_grid};
@@ -132,6 +133,9 @@ pub fn read_recording_with_report(
     rec.frames = read_frames(&complete, options, &hints, &mut report, &mut rec.warnings)?;
     rec.meta.rectified =
         options.rectify && hints.lens_distortion.is_some() && !rec.frames.is_empty();
+    if let Some(w) = depth_filtering_warning(&rec.frames, rec.meta.depth_filtered) {
+        rec.warnings.push(w);
+    }
     rec.imu = read_imu(
         &imu_path,
         &dir.join("imu_time.data"),

@@ -150,6 +150,9 @@ pub struct RecordingMeta {
     /// distortion `raw` gives: `raw`'s lookup tables no longer describe them
     /// (and [`crate::write_recording`] leaves them out).
     pub rectified: bool,
+    /// What `meta.json` says of the phone's depth filtering
+    /// (`depth.filtered`, or Apple's `isDepthDataFiltered`), if anything.
+    pub depth_filtered: Option<bool>,
 }
 
 /// One scan: frames ordered by timestamp, IMU samples ordered by timestamp,

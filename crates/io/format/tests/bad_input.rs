@@ -263,3 +263,23 @@ fn bad_lens_distortion_in_meta_json() {
         assert_eq!(a.image, b.image);
     }
 }
+
+#[test]
+fn depth_filtered_in_meta_json_must_be_a_boolean() {
+    let (_t, dir) = canonical(2);
+    let meta = |depth: &str| {
+        fs::write(dir.join("meta.json"), format!(r#"{{"depth": {depth}}}"#)).expect("write")
+    };
+    meta(r#"{"filtered": "yes"}"#);
+    expect_error(&dir, &["meta.json", "depth.filtered", "true or false"]);
+    meta(r#"{"isDepthDataFiltered": 1}"#);
+    expect_error(&dir, &["meta.json", "depth.isDepthDataFiltered"]);
+    meta(r#"{"isDepthDataFiltered": true}"#);
+    let rec = f2e_io::read_recording(&dir, &ReadOptions::default()).expect("reads");
+    assert_eq!(rec.meta.depth_filtered, Some(true));
+    assert!(
+        rec.warnings
+            .iter()
+            .any(|w| w.contains("filtered on the phone"))
+    );
+}
