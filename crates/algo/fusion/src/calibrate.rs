@@ -6,8 +6,10 @@
 use crate::joint_track::JointTrack;
 use f2e_geom::{Se3, So3, Vec3};
 use f2e_imu::{
-    ImuBias, ImuMeasurement, PreintegrationParams, angular_speed_from_gyro,
-    angular_speed_from_rotations, camera_imu_rotation, estimate_time_offset, preintegrate_between,
+    AccelScaleConfig, AccelScaleEstimate, GyroScaleConfig, GyroScaleEstimate, ImuBias,
+    ImuMeasurement, PreintegrationParams, angular_speed_from_gyro, angular_speed_from_rotations,
+    camera_imu_rotation, estimate_accel_scale, estimate_gyro_scale, estimate_time_offset,
+    preintegrate_between,
 };
 use f2e_robot::hand_eye_ax_xb;
 
@@ -120,6 +122,64 @@ pub fn imu_from_camera_rotation(
         ));
     }
     camera_imu_rotation(&pairs).ok().map(|(r, _)| r)
+}
+
+/// The gyroscope's per-axis scale errors from `world_from_camera` (a
+/// reference: the arm's poses or a registration-only graph) over frame
+/// pairs `interval_s` apart (long enough that the reference's error is
+/// small against the turn, short enough for many intervals), the gyro on
+/// the frames' clock.
+pub fn gyro_scale(
+    imu: &[ImuMeasurement],
+    frame_times_ns: &[i64],
+    world_from_camera: &[Se3],
+    imu_from_camera: &So3,
+    params: &PreintegrationParams,
+    interval_s: f64,
+) -> Option<GyroScaleEstimate> {
+    let n = frame_times_ns.len().min(world_from_camera.len());
+    if n < 4 {
+        return None;
+    }
+    let span_s = (frame_times_ns[n - 1] - frame_times_ns[0]) as f64 * 1e-9;
+    let per_s = (n - 1) as f64 / span_s.max(1e-9);
+    let step = ((interval_s * per_s).round() as usize).clamp(1, n - 1);
+    // Intervals start a tenth of an interval apart (every frame costs a
+    // preintegration each for little more: measured on a robot scan, a
+    // quarter apart tripled the scale's sigma).
+    let intervals: Vec<(i64, i64, So3)> = (0..n - step)
+        .step_by((step / 10).max(1))
+        .map(|i| {
+            let j = i + step;
+            let camera_i_from_j = (world_from_camera[i].inverse() * world_from_camera[j]).rotation;
+            (
+                frame_times_ns[i],
+                frame_times_ns[j],
+                *imu_from_camera * camera_i_from_j * imu_from_camera.inverse(),
+            )
+        })
+        .collect();
+    estimate_gyro_scale(imu, &intervals, params, &GyroScaleConfig::default()).ok()
+}
+
+/// The accelerometer's per-axis scale errors against `world_from_camera`
+/// (the IMU taken at the camera's position: a lever arm of centimetres
+/// changes a second's velocity change by millimetres per second), the IMU
+/// on the frames' clock.
+pub fn accel_scale(
+    imu: &[ImuMeasurement],
+    frame_times_ns: &[i64],
+    world_from_camera: &[Se3],
+    imu_from_camera: &So3,
+    gravity_mps2: f64,
+) -> Option<AccelScaleEstimate> {
+    let camera_from_imu = imu_from_camera.inverse();
+    let poses: Vec<(i64, So3, Vec3)> = frame_times_ns
+        .iter()
+        .zip(world_from_camera)
+        .map(|(t, p)| (*t, p.rotation * camera_from_imu, p.translation))
+        .collect();
+    estimate_accel_scale(imu, &poses, gravity_mps2, &AccelScaleConfig::default()).ok()
 }
 
 /// Gravity in the world frame: minus the time-average of the specific force

@@ -119,6 +119,20 @@ pub struct FusionConfig {
     pub imu_lever_arm_prior_sigma_m: f64,
     /// Prior sigma of the camera-IMU rotation around its closed-form value, rad.
     pub imu_rotation_prior_sigma_rad: f64,
+    /// Estimate the gyroscope's per-axis scale-factor errors against the
+    /// arm's rotations (robot scans) or the registration-only graph's and
+    /// correct the gyro where they are significant, before the IMU edges
+    /// are built. Default true.
+    pub estimate_gyro_scale: bool,
+    /// The same for the accelerometer, against the arm's velocity changes
+    /// (robot scans only). Default true.
+    pub estimate_accel_scale: bool,
+    /// A gyroscope scale-factor error per axis known from elsewhere (a
+    /// Kalibr or OpenVINS calibration), `ω_meas = (1 + s) ⊙ ω_true + b`:
+    /// corrected instead of estimated. Default none.
+    pub known_gyro_scale_error: Option<[f64; 3]>,
+    /// The same for the accelerometer. Default none.
+    pub known_accel_scale_error: Option<[f64; 3]>,
     /// Levenberg-Marquardt iteration limit per solve.
     pub max_iterations: usize,
 }
@@ -159,6 +173,10 @@ impl Default for FusionConfig {
             gravity_direction_prior_sigma_rad: 0.05,
             imu_lever_arm_prior_sigma_m: 0.02,
             imu_rotation_prior_sigma_rad: 0.05,
+            estimate_gyro_scale: true,
+            estimate_accel_scale: true,
+            known_gyro_scale_error: None,
+            known_accel_scale_error: None,
             max_iterations: 50,
         }
     }

@@ -17,9 +17,10 @@ use crate::edges::{
 use crate::graph::{GraphSetup, ImuSetup, RobotSetup, solve_graph, solve_graph_to};
 use crate::joint_track::{JointMeasurement, JointTrack};
 use crate::result::{Calibration, FusionResult};
-use f2e_geom::{Se3, So3};
+use f2e_geom::{Se3, So3, Vec3};
 use f2e_imu::{
     ImuMeasurement, PreintegrationParams, angular_speed_from_gyro, angular_speed_from_rotations,
+    correct_accel_scale, correct_gyro_scale,
 };
 use f2e_register::{PreparedCloud, RegistrationConfig};
 use f2e_robot::RobotModel;
@@ -151,6 +152,13 @@ pub fn fuse(
         let start = sensors.calibration.imu_time_offset_ns.unwrap_or(0);
         let t = std::time::Instant::now();
         let correlation = sensors.calibration.imu_time_offset_correlation;
+        // The IMU's scale errors as calibrated, not estimated again for
+        // every trial offset (they hardly depend on it, and the estimate
+        // costs as much as a graph solve).
+        let mut scaled = config.clone();
+        scaled.known_gyro_scale_error = sensors.calibration.gyro_scale_error.map(Into::into);
+        scaled.known_accel_scale_error = sensors.calibration.accel_scale_error.map(Into::into);
+        let config = &scaled;
         let (best, evaluations) =
             profile_imu_time_offset(input, &calibration_poses, &edges, config, start);
         if let Some(offset_ns) = best {
@@ -307,6 +315,16 @@ struct Sensors {
     warnings: Vec<String>,
 }
 
+/// An IMU scale error is corrected only where it stands out of its
+/// uncertainty by this many standard deviations (a spurious 0.2 %
+/// correction costs more than it saves)...
+const IMU_SCALE_SIGNIFICANCE_SIGMAS: f64 = 3.0;
+
+/// ... on an axis whose scale is determined this well or better (on the
+/// axes a free-hand sweep hardly turns about, the estimate against the
+/// registration-only graph came out 1-6 % off, 0.25-0.35 % its sigma).
+const IMU_SCALE_MAX_SIGMA: f64 = 1.5e-3;
+
 /// Closed-form calibration of the IMU and the arm against a vision
 /// trajectory of the frames.
 fn calibrate_sensors(input: &FusionInput<'_>, chain: &[Se3], config: &FusionConfig) -> Sensors {
@@ -376,6 +394,79 @@ fn calibrate_sensors(input: &FusionInput<'_>, chain: &[Se3], config: &FusionConf
             &params,
         ) {
             Some(rot) => {
+                // The arm's poses where there is one (they do not drift; over
+                // 3 s its encoders' noise is small against the turn), else
+                // the registration poses (drift: 1 s).
+                let (reference, gyro_interval_s) = if robot_setup.is_some() {
+                    (&initial[..], 3.0)
+                } else {
+                    (chain, 1.0)
+                };
+                if let Some(known) = config.known_gyro_scale_error {
+                    let s = Vec3::from(known);
+                    imu_samples = correct_gyro_scale(&imu_samples, &s);
+                    calibration.gyro_scale_error = Some(s);
+                } else if config.estimate_gyro_scale {
+                    let e = calibrate::gyro_scale(
+                        &imu_samples,
+                        times,
+                        reference,
+                        &rot,
+                        &params,
+                        gyro_interval_s,
+                    );
+                    match e {
+                        Some(e) => {
+                            let s = e.significant_scale_error(
+                                IMU_SCALE_SIGNIFICANCE_SIGMAS,
+                                IMU_SCALE_MAX_SIGMA,
+                            );
+                            tracing::debug!(
+                                "gyro scale error {:?} +- {:?}: corrected {:?}",
+                                e.scale_error.as_slice(),
+                                e.scale_error_sigma.as_slice(),
+                                s.as_slice()
+                            );
+                            imu_samples = correct_gyro_scale(&imu_samples, &s);
+                            calibration.gyro_scale_error = Some(s);
+                        }
+                        None => warnings.push("gyro scale not estimated (assumed exact)".into()),
+                    }
+                }
+                // The accelerometer only against the arm: against the
+                // registration-only graph the estimate came out 1-3 % off on
+                // free-hand scans whose accelerometer had no error.
+                if let Some(known) = config.known_accel_scale_error {
+                    let s = Vec3::from(known);
+                    imu_samples = correct_accel_scale(&imu_samples, &s);
+                    calibration.accel_scale_error = Some(s);
+                } else if config.estimate_accel_scale && robot_setup.is_some() {
+                    let e = calibrate::accel_scale(
+                        &imu_samples,
+                        times,
+                        reference,
+                        &rot,
+                        config.gravity_mps2,
+                    );
+                    match e {
+                        Some(e) => {
+                            let s = e.significant_scale_error(
+                                IMU_SCALE_SIGNIFICANCE_SIGMAS,
+                                IMU_SCALE_MAX_SIGMA,
+                            );
+                            tracing::debug!(
+                                "accelerometer scale error {:?} +- {:?}: corrected {:?}",
+                                e.scale_error.as_slice(),
+                                e.scale_error_sigma.as_slice(),
+                                s.as_slice()
+                            );
+                            imu_samples = correct_accel_scale(&imu_samples, &s);
+                            calibration.accel_scale_error = Some(s);
+                        }
+                        None => warnings
+                            .push("accelerometer scale not estimated (assumed exact)".into()),
+                    }
+                }
                 match calibrate::gravity_in_world(
                     &imu_samples,
                     times,

@@ -27,6 +27,13 @@ pub struct Calibration {
     pub accel_bias_mps2: Option<Vec3>,
     /// Gyroscope bias, rad/s.
     pub gyro_bias_radps: Option<Vec3>,
+    /// Gyroscope scale-factor error per axis, corrected before the IMU
+    /// edges (`ω_meas = (1 + s) ⊙ ω_true + b`), where estimated (0 where
+    /// not significant).
+    pub gyro_scale_error: Option<Vec3>,
+    /// Accelerometer scale-factor error per axis, corrected before the IMU
+    /// edges, where estimated (0 where not significant).
+    pub accel_scale_error: Option<Vec3>,
     /// Gravity in the world frame, m/s².
     pub gravity_in_world_mps2: Option<Vec3>,
 }

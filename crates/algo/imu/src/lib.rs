@@ -35,9 +35,11 @@ pub use between::preintegrate_between;
 pub use bias::ImuBias;
 pub use bias_walk::{BiasRandomWalkResidual, bias_random_walk_residual};
 pub use calibration::{
-    CameraImuRotationConfig, CameraImuRotationReport, GravityEstimate, TimeOffset,
-    TimeOffsetConfig, angular_speed_from_gyro, angular_speed_from_rotations, camera_imu_rotation,
-    camera_imu_rotation_and_gyro_bias, camera_imu_rotation_with, estimate_time_offset,
+    AccelScaleConfig, AccelScaleEstimate, CameraImuRotationConfig, CameraImuRotationReport,
+    GravityEstimate, GyroScaleConfig, GyroScaleEstimate, TimeOffset, TimeOffsetConfig,
+    angular_speed_from_gyro, angular_speed_from_rotations, camera_imu_rotation,
+    camera_imu_rotation_and_gyro_bias, camera_imu_rotation_with, correct_accel_scale,
+    correct_gyro_scale, estimate_accel_scale, estimate_gyro_scale, estimate_time_offset,
     estimate_time_offset_with, gravity_in_world_from_rest,
 };
 pub use error::ImuError;
