@@ -20,7 +20,7 @@ use crate::result::{Calibration, FusionResult};
 use f2e_geom::{Se3, So3, Vec3};
 use f2e_imu::{
     ImuMeasurement, PreintegrationParams, angular_speed_from_gyro, angular_speed_from_rotations,
-    correct_accel_scale, correct_gyro_scale,
+    correct_accel_scale, correct_gyro_scale, significant_scale_error,
 };
 use f2e_register::{PreparedCloud, RegistrationConfig};
 use f2e_robot::RobotModel;
@@ -325,6 +325,36 @@ const IMU_SCALE_SIGNIFICANCE_SIGMAS: f64 = 3.0;
 /// registration-only graph came out 1-6 % off, 0.25-0.35 % its sigma).
 const IMU_SCALE_MAX_SIGMA: f64 = 1.5e-3;
 
+/// The correction of an IMU scale estimate `(estimate, sigma)`: its
+/// significant part, logged; `None`, with a warning, without one.
+fn scale_correction(
+    what: &str,
+    estimate: Option<(Vec3, Vec3)>,
+    warnings: &mut Vec<String>,
+) -> Option<Vec3> {
+    match estimate {
+        Some((value, sigma)) => {
+            let significant = significant_scale_error(
+                &value,
+                &sigma,
+                IMU_SCALE_SIGNIFICANCE_SIGMAS,
+                IMU_SCALE_MAX_SIGMA,
+            );
+            tracing::debug!(
+                "{what} scale error {:?} +- {:?}: corrected {:?}",
+                value.as_slice(),
+                sigma.as_slice(),
+                significant.as_slice()
+            );
+            Some(significant)
+        }
+        None => {
+            warnings.push(format!("{what} scale not estimated (assumed exact)"));
+            None
+        }
+    }
+}
+
 /// Closed-form calibration of the IMU and the arm against a vision
 /// trajectory of the frames.
 fn calibrate_sensors(input: &FusionInput<'_>, chain: &[Se3], config: &FusionConfig) -> Sensors {
@@ -402,70 +432,51 @@ fn calibrate_sensors(input: &FusionInput<'_>, chain: &[Se3], config: &FusionConf
                 } else {
                     (chain, 1.0)
                 };
-                if let Some(known) = config.known_gyro_scale_error {
-                    let s = Vec3::from(known);
+                let gyro = match config.known_gyro_scale_error {
+                    Some(known) => Some(Vec3::from(known)),
+                    None if config.estimate_gyro_scale => scale_correction(
+                        "gyro",
+                        calibrate::gyro_scale(
+                            &imu_samples,
+                            times,
+                            reference,
+                            &rot,
+                            &params,
+                            gyro_interval_s,
+                        )
+                        .map(|e| (e.scale_error, e.scale_error_sigma)),
+                        &mut warnings,
+                    ),
+                    None => None,
+                };
+                if let Some(s) = gyro {
                     imu_samples = correct_gyro_scale(&imu_samples, &s);
                     calibration.gyro_scale_error = Some(s);
-                } else if config.estimate_gyro_scale {
-                    let e = calibrate::gyro_scale(
-                        &imu_samples,
-                        times,
-                        reference,
-                        &rot,
-                        &params,
-                        gyro_interval_s,
-                    );
-                    match e {
-                        Some(e) => {
-                            let s = e.significant_scale_error(
-                                IMU_SCALE_SIGNIFICANCE_SIGMAS,
-                                IMU_SCALE_MAX_SIGMA,
-                            );
-                            tracing::debug!(
-                                "gyro scale error {:?} +- {:?}: corrected {:?}",
-                                e.scale_error.as_slice(),
-                                e.scale_error_sigma.as_slice(),
-                                s.as_slice()
-                            );
-                            imu_samples = correct_gyro_scale(&imu_samples, &s);
-                            calibration.gyro_scale_error = Some(s);
-                        }
-                        None => warnings.push("gyro scale not estimated (assumed exact)".into()),
-                    }
                 }
                 // The accelerometer only against the arm: against the
                 // registration-only graph the estimate came out 1-3 % off on
                 // free-hand scans whose accelerometer had no error.
-                if let Some(known) = config.known_accel_scale_error {
-                    let s = Vec3::from(known);
+                let accel = match config.known_accel_scale_error {
+                    Some(known) => Some(Vec3::from(known)),
+                    None if config.estimate_accel_scale && robot_setup.is_some() => {
+                        scale_correction(
+                            "accelerometer",
+                            calibrate::accel_scale(
+                                &imu_samples,
+                                times,
+                                reference,
+                                &rot,
+                                config.gravity_mps2,
+                            )
+                            .map(|e| (e.scale_error, e.scale_error_sigma)),
+                            &mut warnings,
+                        )
+                    }
+                    None => None,
+                };
+                if let Some(s) = accel {
                     imu_samples = correct_accel_scale(&imu_samples, &s);
                     calibration.accel_scale_error = Some(s);
-                } else if config.estimate_accel_scale && robot_setup.is_some() {
-                    let e = calibrate::accel_scale(
-                        &imu_samples,
-                        times,
-                        reference,
-                        &rot,
-                        config.gravity_mps2,
-                    );
-                    match e {
-                        Some(e) => {
-                            let s = e.significant_scale_error(
-                                IMU_SCALE_SIGNIFICANCE_SIGMAS,
-                                IMU_SCALE_MAX_SIGMA,
-                            );
-                            tracing::debug!(
-                                "accelerometer scale error {:?} +- {:?}: corrected {:?}",
-                                e.scale_error.as_slice(),
-                                e.scale_error_sigma.as_slice(),
-                                s.as_slice()
-                            );
-                            imu_samples = correct_accel_scale(&imu_samples, &s);
-                            calibration.accel_scale_error = Some(s);
-                        }
-                        None => warnings
-                            .push("accelerometer scale not estimated (assumed exact)".into()),
-                    }
                 }
                 match calibrate::gravity_in_world(
                     &imu_samples,

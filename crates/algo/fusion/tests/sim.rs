@@ -246,3 +246,50 @@ fn hand_scan_recovers_imu_time_offset() {
     );
     assert!(profiled.ate_m < 0.6e-3, "ATE {} m", profiled.ate_m);
 }
+
+/// A robot scan whose IMU axes misread (gyro 0.5 / -0.4 / 0.3 %,
+/// accelerometer 1 / -0.8 / 0.6 %): the calibration finds the errors on the
+/// axes the sweep determines (measured: the accelerometer's x, 1.08 %; a
+/// 6 s sweep determines no gyro axis well enough), and the trajectory is
+/// better for correcting them (0.62 -> 0.18 mm). About 7 s in release.
+#[test]
+fn robot_scan_calibrates_imu_scale_factors() {
+    let mut cfg = sim_config(Capture::Robot, false, 7, 60);
+    cfg.imu.gyro_scale_error = [0.005, -0.004, 0.003];
+    cfg.imu.accel_scale_error = [0.01, -0.008, 0.006];
+    let (rec, truth) = simulate_in_memory(&cfg).unwrap();
+    let prepared = clouds(&rec, &RegistrationConfig::default());
+    let estimated = run_on(&rec, truth.clone(), &prepared, &sources(true, true));
+    let ignored = FusionConfig {
+        estimate_gyro_scale: false,
+        estimate_accel_scale: false,
+        ..sources(true, true)
+    };
+    let ignored = run_on(&rec, truth, &prepared, &ignored);
+    let c = &estimated.result.calibration;
+    let (g, a) = (c.gyro_scale_error.unwrap(), c.accel_scale_error.unwrap());
+    eprintln!(
+        "ATE {:.4} mm corrected, {:.4} mm not; gyro {g:?}, accel {a:?}",
+        estimated.ate_m * 1e3,
+        ignored.ate_m * 1e3
+    );
+    // Each axis is either left alone (0) or found within 0.2 %.
+    for (est, truth) in [
+        (g, cfg.imu.gyro_scale_error),
+        (a, cfg.imu.accel_scale_error),
+    ] {
+        for k in 0..3 {
+            assert!(
+                est[k] == 0.0 || (est[k] - truth[k]).abs() < 2e-3,
+                "axis {k}: {est:?}"
+            );
+        }
+    }
+    assert!(g.iter().chain(a.iter()).any(|v| *v != 0.0), "nothing found");
+    assert!(
+        estimated.ate_m < 0.5 * ignored.ate_m,
+        "{} vs {}",
+        estimated.ate_m,
+        ignored.ate_m
+    );
+}

@@ -31,7 +31,10 @@ pub use camera_imu_rotation::{
 };
 pub use camera_imu_rotation_bias::camera_imu_rotation_and_gyro_bias;
 pub use gravity::{GravityEstimate, gravity_in_world_from_rest};
-pub use gyro_scale::{GyroScaleConfig, GyroScaleEstimate, correct_gyro_scale, estimate_gyro_scale};
+pub use gyro_scale::{
+    GyroScaleConfig, GyroScaleEstimate, correct_gyro_scale, estimate_gyro_scale,
+    significant_scale_error,
+};
 pub use time_offset::{
     TimeOffset, TimeOffsetConfig, estimate_time_offset, estimate_time_offset_with,
 };

@@ -84,7 +84,7 @@ impl AccelScaleEstimate {
     /// The scale errors more than `n_sigma` standard deviations from 0 on
     /// axes determined to `max_sigma` or better, the others 0.
     pub fn significant_scale_error(&self, n_sigma: f64, max_sigma: f64) -> Vec3 {
-        super::gyro_scale::significant(
+        super::gyro_scale::significant_scale_error(
             &self.scale_error,
             &self.scale_error_sigma,
             n_sigma,

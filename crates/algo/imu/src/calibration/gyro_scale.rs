@@ -94,7 +94,7 @@ impl GyroScaleEstimate {
     /// correction costs more than it saves, and an axis the motion hardly
     /// turns about takes up whatever the reference gets wrong).
     pub fn significant_scale_error(&self, n_sigma: f64, max_sigma: f64) -> Vec3 {
-        significant(
+        significant_scale_error(
             &self.scale_error,
             &self.scale_error_sigma,
             n_sigma,
@@ -105,7 +105,7 @@ impl GyroScaleEstimate {
 
 /// `value` where it exceeds `n_sigma` of `sigma` and `sigma <= max_sigma`,
 /// else 0, per axis.
-pub(super) fn significant(value: &Vec3, sigma: &Vec3, n_sigma: f64, max_sigma: f64) -> Vec3 {
+pub fn significant_scale_error(value: &Vec3, sigma: &Vec3, n_sigma: f64, max_sigma: f64) -> Vec3 {
     value.zip_map(sigma, |v, s| {
         if v.abs() > n_sigma * s && s <= max_sigma {
             v
