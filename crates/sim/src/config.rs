@@ -223,7 +223,8 @@ pub struct DepthNoiseConfig {
 /// filter; this model of it is **UNVERIFIED**: an edge-preserving
 /// colour-guided smoothing, a per-pixel blend with the previous output
 /// (no motion compensation, so moving surfaces lag), depth held through a
-/// few frames of dropout, and holes grown shut from their rims.
+/// few frames of dropout, and holes (and the edge of the region beyond
+/// range) grown shut from their rims.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DepthFilterConfig {
@@ -242,7 +243,8 @@ pub struct DepthFilterConfig {
     /// A pixel that drops out keeps its last depth for this many frames.
     pub hold_frames: u32,
     /// Holes are grown shut by this many one-pixel rings (at 640 width):
-    /// holes up to twice as wide are filled.
+    /// holes up to twice as wide are filled, and silhouettes grow by as
+    /// much into the region beyond range.
     pub fill_rings_px: f64,
 }
 

@@ -83,7 +83,7 @@ impl DepthFilter {
                     for cc in c.saturating_sub(radius)..(c + radius + 1).min(w) {
                         let j = rr * w + cc;
                         let zn = depth[j];
-                        if !zn.is_finite() || (zn - z).abs() > frac * z {
+                        if !zn.is_finite() || (zn - z).abs() > frac * z.max(zn) {
                             continue;
                         }
                         let d2 = ((rr as f32 - r as f32).powi(2) + (cc as f32 - c as f32).powi(2))
@@ -130,8 +130,10 @@ impl DepthFilter {
             .collect()
     }
 
-    /// Grows holes shut one ring at a time: each hole pixel on a rim takes
-    /// the colour-weighted mean of its valid 8-neighbours.
+    /// Grows holes shut one ring at a time: each pixel without depth next to
+    /// one with takes the colour-weighted mean of its valid 8-neighbours.
+    /// The region beyond range is no exception: silhouettes grow by as many
+    /// rings into it (filtered TrueDepth maps have no holes at all).
     fn fill_holes(
         &self,
         mut depth: Vec<f32>,

@@ -97,6 +97,31 @@ fn validate(cfg: &SimConfig) -> Result<(), SimError> {
     if !(0.0..=0.9).contains(&c.frame_drop_probability) {
         return bad("camera.frame_drop_probability must be in [0, 0.9]");
     }
+    let imu = &cfg.imu;
+    if !(0.0..=0.9).contains(&imu.sample_drop_probability) {
+        return bad("imu.sample_drop_probability must be in [0, 0.9]");
+    }
+    let scales = imu.gyro_scale_error.iter().chain(&imu.accel_scale_error);
+    if scales.clone().any(|v| !(v.is_finite() && v.abs() < 0.5)) {
+        return bad("imu.gyro_scale_error and accel_scale_error must be finite, within +-0.5");
+    }
+    let f = &cfg.noise.filter;
+    let in_range = |v: f64, hi: f64| v.is_finite() && (0.0..=hi).contains(&v);
+    if !(in_range(f.smoothing_radius_px, 16.0)
+        && in_range(f.smoothing_range_fraction, 1.0)
+        && f.colour_sigma_levels.is_finite()
+        && f.colour_sigma_levels > 0.0
+        && in_range(f.temporal_weight, 0.95)
+        && in_range(f.temporal_max_change_fraction, 1.0)
+        && in_range(f.fill_rings_px, 64.0)
+        && f.hold_frames <= 100)
+    {
+        return bad(
+            "noise.filter: smoothing_radius_px in [0, 16], fill_rings_px in [0, 64], \
+             temporal_weight in [0, 0.95], fractions in [0, 1], colour_sigma_levels > 0, \
+             hold_frames <= 100",
+        );
+    }
     if !(1..=100).contains(&cfg.jpeg_quality) {
         return bad("jpeg_quality must be in 1..=100");
     }

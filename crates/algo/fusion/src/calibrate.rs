@@ -163,9 +163,8 @@ pub fn gyro_scale(
 }
 
 /// The accelerometer's per-axis scale errors against `world_from_camera`
-/// (the IMU taken at the camera's position: a lever arm of centimetres
-/// changes a second's velocity change by millimetres per second), the IMU
-/// on the frames' clock.
+/// (the camera's positions; the lever arm from the camera to the IMU is
+/// solved for with them), the IMU on the frames' clock.
 pub fn accel_scale(
     imu: &[ImuMeasurement],
     frame_times_ns: &[i64],

@@ -262,11 +262,52 @@ impl FusionConfig {
                 return Err(crate::FusionError::BadConfig(format!("{name} = {v}")));
             }
         }
+        for (name, known) in [
+            ("known_gyro_scale_error", self.known_gyro_scale_error),
+            ("known_accel_scale_error", self.known_accel_scale_error),
+        ] {
+            if let Some(s) = known
+                && s.iter().any(|v| !(v.is_finite() && v.abs() < 0.5))
+            {
+                return Err(crate::FusionError::BadConfig(format!(
+                    "{name} = {s:?}: each must be finite and within +-0.5"
+                )));
+            }
+        }
         if self.group_size == 0 || self.calibration_step_frames == 0 || self.max_iterations == 0 {
             return Err(crate::FusionError::BadConfig(
                 "group_size, calibration_step_frames and max_iterations must be at least 1".into(),
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn known_scale_errors_must_be_finite_and_small() {
+        assert!(FusionConfig::default().validate().is_ok());
+        for bad in [[f64::NAN, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 0.6]] {
+            let gyro = FusionConfig {
+                known_gyro_scale_error: Some(bad),
+                ..FusionConfig::default()
+            };
+            let accel = FusionConfig {
+                known_accel_scale_error: Some(bad),
+                ..FusionConfig::default()
+            };
+            assert!(
+                gyro.validate().is_err() && accel.validate().is_err(),
+                "{bad:?}"
+            );
+        }
+        let ok = FusionConfig {
+            known_gyro_scale_error: Some([0.005, -0.004, 0.0]),
+            ..FusionConfig::default()
+        };
+        assert!(ok.validate().is_ok());
     }
 }

@@ -326,12 +326,9 @@ const IMU_SCALE_SIGNIFICANCE_SIGMAS: f64 = 3.0;
 const IMU_SCALE_MAX_SIGMA: f64 = 1.5e-3;
 
 /// The correction of an IMU scale estimate `(estimate, sigma)`: its
-/// significant part, logged; `None`, with a warning, without one.
-fn scale_correction(
-    what: &str,
-    estimate: Option<(Vec3, Vec3)>,
-    warnings: &mut Vec<String>,
-) -> Option<Vec3> {
+/// significant part, logged; `None` without one (a scan too short for it:
+/// the IMU is then taken as exact, as before there was an estimate).
+fn scale_correction(what: &str, estimate: Option<(Vec3, Vec3)>) -> Option<Vec3> {
     match estimate {
         Some((value, sigma)) => {
             let significant = significant_scale_error(
@@ -349,7 +346,7 @@ fn scale_correction(
             Some(significant)
         }
         None => {
-            warnings.push(format!("{what} scale not estimated (assumed exact)"));
+            tracing::debug!("{what} scale not estimated (taken as exact)");
             None
         }
     }
@@ -445,7 +442,6 @@ fn calibrate_sensors(input: &FusionInput<'_>, chain: &[Se3], config: &FusionConf
                             gyro_interval_s,
                         )
                         .map(|e| (e.scale_error, e.scale_error_sigma)),
-                        &mut warnings,
                     ),
                     None => None,
                 };
@@ -469,7 +465,6 @@ fn calibrate_sensors(input: &FusionInput<'_>, chain: &[Se3], config: &FusionConf
                                 config.gravity_mps2,
                             )
                             .map(|e| (e.scale_error, e.scale_error_sigma)),
-                            &mut warnings,
                         )
                     }
                     None => None,

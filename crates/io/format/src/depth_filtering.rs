@@ -18,9 +18,11 @@ const MIN_FRAMES_TO_INFER: usize = 5;
 /// Frames looked at (evenly spread) to infer filtering.
 const FRAMES_TO_INSPECT: usize = 20;
 
-/// Fewer small holes a frame than this, on average, look filtered. Raw
-/// simulated maps have 80-130 (320x240) and more at 640x480; the
-/// simulator's filtered ones 0-1.
+/// Fewer small holes a frame than this, on average, look filtered. Tuned
+/// on the simulator only: its raw maps have 80-130 at 320x240 (and raise
+/// no warning at 640x480 in the robustness sweep), its filtered ones 0-1;
+/// real raw TrueDepth maps have holes at every depth edge (the projector's
+/// shadow), which is what the rule relies on.
 const MIN_HOLES_PER_RAW_FRAME: f64 = 2.0;
 
 /// The advice that goes with either warning.

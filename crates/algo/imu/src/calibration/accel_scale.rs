@@ -105,6 +105,29 @@ pub fn correct_accel_scale(samples: &[ImuMeasurement], scale_error: &Vec3) -> Ve
         .collect()
 }
 
+/// The specific force at `t0`, at every sample inside `(t0, t1)` and at
+/// `t1` (the ends interpolated), or `None` where the samples do not cover
+/// the interval.
+fn knots_over(samples: &[ImuMeasurement], t0: i64, t1: i64) -> Option<Vec<(i64, Vec3)>> {
+    let after_t0 = samples.partition_point(|s| s.timestamp_ns <= t0);
+    let at_t1 = samples.partition_point(|s| s.timestamp_ns < t1);
+    if after_t0 == 0 || at_t1 >= samples.len() || t1 <= t0 {
+        return None;
+    }
+    let at = |a: &ImuMeasurement, b: &ImuMeasurement, t: i64| {
+        let u = (t - a.timestamp_ns) as f64 / (b.timestamp_ns - a.timestamp_ns).max(1) as f64;
+        (t, a.accel_mps2 + (b.accel_mps2 - a.accel_mps2) * u)
+    };
+    let mut knots = vec![at(&samples[after_t0 - 1], &samples[after_t0], t0)];
+    knots.extend(
+        samples[after_t0..at_t1]
+            .iter()
+            .map(|s| (s.timestamp_ns, s.accel_mps2)),
+    );
+    knots.push(at(&samples[at_t1 - 1], &samples[at_t1], t1));
+    Some(knots)
+}
+
 /// One window: `Σ R_k f_k Δt`, `Σ R_k diag(f_k) Δt`, `Σ R_k Δt`, `T` and
 /// the reference's velocity change.
 struct Window {
@@ -120,8 +143,10 @@ struct Window {
 }
 
 /// Estimates the scale errors from the reference `poses`: `(t_ns,
-/// world_from_imu rotation, IMU position in the world)` in time order, on
-/// the IMU's clock, at a few Hz or more. Errors: too few windows (poses
+/// world_from_imu rotation, the position of a point rigid with the IMU,
+/// such as the camera, in the world)` in time order, on the IMU's clock, at
+/// a few Hz or more (the lever arm from that point to the IMU is solved
+/// for). Errors: too few windows (poses
 /// spanning under three windows, or samples not covering them), a
 /// non-finite result, a singular system.
 pub fn estimate_accel_scale(
@@ -131,6 +156,7 @@ pub fn estimate_accel_scale(
     config: &AccelScaleConfig,
 ) -> Result<AccelScaleEstimate, ImuError> {
     if !(config.window_s > 0.0
+        && config.window_s.is_finite()
         && config.scale_prior_sigma > 0.0
         && config.bias_prior_sigma_mps2 > 0.0
         && config.velocity_sigma_mps > 0.0
@@ -156,7 +182,7 @@ pub fn estimate_accel_scale(
     }
     let span_s = (poses[n - 1].0 - poses[0].0) as f64 * 1e-9;
     let per_s = (n - 1) as f64 / span_s.max(1e-9);
-    let step = ((config.window_s * per_s).round() as usize).max(1);
+    let step = ((config.window_s * per_s).round() as usize).clamp(1, n);
     let d = 2usize; // central differences over ±2 poses
     let velocity = |i: usize| {
         let (a, b) = (&poses[i - d], &poses[i + d]);
@@ -180,8 +206,6 @@ pub fn estimate_accel_scale(
     while i + step + d < n {
         let j = i + step;
         let (t0, t1) = (poses[i].0, poses[j].0);
-        let lo = samples.partition_point(|s| s.timestamp_ns < t0);
-        let hi = samples.partition_point(|s| s.timestamp_ns <= t1);
         let mut w = Window {
             rf: Vec3::zeros(),
             rdf: nalgebra::Matrix3::zeros(),
@@ -191,23 +215,33 @@ pub fn estimate_accel_scale(
             duration_s: 0.0,
             dv: velocity(j) - velocity(i),
         };
-        let mut ok = hi > lo + 1;
-        for k in lo..hi.saturating_sub(1) {
-            let (s0, s1) = (&samples[k], &samples[k + 1]);
-            let dt = (s1.timestamp_ns - s0.timestamp_ns) as f64 * 1e-9;
-            let Some(r) = rotation_at((s0.timestamp_ns + s1.timestamp_ns) / 2) else {
-                ok = false;
-                break;
-            };
-            let f = (s0.accel_mps2 + s1.accel_mps2) * 0.5;
-            let m = r.matrix();
-            w.rf += m * f * dt;
-            w.rdf += m * nalgebra::Matrix3::from_diagonal(&f) * dt;
-            w.r += m * dt;
-            w.rfx += m * f.cross_matrix() * dt;
-            w.duration_s += dt;
+        // The specific force as a piecewise-linear signal over exactly
+        // [t0, t1]: its ends interpolated between the samples around them.
+        let mut ok = false;
+        if let Some(knots) = knots_over(samples, t0, t1) {
+            ok = true;
+            for pair in knots.windows(2) {
+                let ((ta, fa), (tb, fb)) = (pair[0], pair[1]);
+                let dt = (tb - ta) as f64 * 1e-9;
+                let Some(r) = rotation_at((ta + tb) / 2) else {
+                    ok = false;
+                    break;
+                };
+                let f = (fa + fb) * 0.5;
+                let m = r.matrix();
+                w.rf += m * f * dt;
+                w.rdf += m * nalgebra::Matrix3::from_diagonal(&f) * dt;
+                w.r += m * dt;
+                w.rfx += m * f.cross_matrix() * dt;
+                w.duration_s += dt;
+            }
         }
-        if ok && w.rf.iter().all(|v| v.is_finite()) && w.dv.iter().all(|v| v.is_finite()) {
+        let finite =
+            w.rf.iter()
+                .chain(w.dv.iter())
+                .chain(w.lever.iter())
+                .all(|v| v.is_finite());
+        if ok && finite {
             windows.push(w);
         }
         i += step.div_ceil(2);

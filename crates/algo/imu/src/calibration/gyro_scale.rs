@@ -79,7 +79,7 @@ pub struct GyroScaleEstimate {
     /// One standard deviation of each scale error (from the normal
     /// equations with the priors): near the prior on an unexcited axis.
     pub scale_error_sigma: Vec3,
-    /// RMS residual rotation before and after, rad.
+    /// RMS residual rotation before (no scale error, no bias), rad.
     pub rms_before_rad: f64,
     /// RMS residual rotation after, rad.
     pub rms_after_rad: f64,
@@ -158,6 +158,9 @@ pub fn estimate_gyro_scale(
         intervals
             .iter()
             .map(|(t0, t1, r)| {
+                if !r.matrix().iter().all(|v| v.is_finite()) {
+                    return None;
+                }
                 let pim =
                     preintegrate_between(&corrected, t0 + shift, t1 + shift, params, &bias).ok()?;
                 let reference = tilt * *r * tilt.inverse();
@@ -207,6 +210,13 @@ pub fn estimate_gyro_scale(
             .collect();
         // Huber weights at 2x the median residual.
         let mut norms: Vec<f64> = current.iter().flatten().map(|(r, _)| r.norm()).collect();
+        if norms.len() < 3 {
+            return Err(ImuError::TooFew {
+                what: "IMU-covered intervals for the gyro scale",
+                needed: 3,
+                got: norms.len(),
+            });
+        }
         norms.sort_by(f64::total_cmp);
         let k = (2.0 * norms[norms.len() / 2]).max(1e-9);
         h = SMatrix::<f64, 10, 10>::zeros();
