@@ -28,6 +28,30 @@ pub fn preintegrate_between(
     bias_hat: &ImuBias,
 ) -> Result<PreintegratedImu, ImuError> {
     params.validate()?;
+    let knots = knots_between(samples, t0_ns, t1_ns)?;
+    let mut pim = PreintegratedImu::new(params.clone(), *bias_hat);
+    for pair in knots.windows(2) {
+        let (ta, aa, ga) = pair[0];
+        let (tb, ab, gb) = pair[1];
+        if tb <= ta {
+            continue; // a knot coincides with an interval end
+        }
+        let dt_s = (tb - ta) as f64 * 1e-9;
+        let gyro = (ga + gb) * 0.5;
+        let accel = midpoint_accel(&((aa + ab) * 0.5), &gyro, bias_hat, dt_s);
+        pim.try_integrate(&accel, &gyro, dt_s)?;
+    }
+    Ok(pim)
+}
+
+/// The signal `(t, accel, gyro)` at `t0_ns`, at every sample strictly
+/// inside and at `t1_ns`, the ends linearly interpolated between their
+/// neighbouring samples. Errors as [`preintegrate_between`] (but `params`).
+pub(crate) fn knots_between(
+    samples: &[ImuMeasurement],
+    t0_ns: i64,
+    t1_ns: i64,
+) -> Result<Vec<(i64, Vec3, Vec3)>, ImuError> {
     if t1_ns <= t0_ns {
         return Err(ImuError::EmptyInterval { t0_ns, t1_ns });
     }
@@ -53,20 +77,7 @@ pub fn preintegrate_between(
     }
     let n = window.len();
     knots.push(interpolate(&window[n - 2], &window[n - 1], t1_ns));
-
-    let mut pim = PreintegratedImu::new(params.clone(), *bias_hat);
-    for pair in knots.windows(2) {
-        let (ta, aa, ga) = pair[0];
-        let (tb, ab, gb) = pair[1];
-        if tb <= ta {
-            continue; // a knot coincides with an interval end
-        }
-        let dt_s = (tb - ta) as f64 * 1e-9;
-        let gyro = (ga + gb) * 0.5;
-        let accel = midpoint_accel(&((aa + ab) * 0.5), &gyro, bias_hat, dt_s);
-        pim.try_integrate(&accel, &gyro, dt_s)?;
-    }
-    Ok(pim)
+    Ok(knots)
 }
 
 /// `Exp(ω Δt/2)(a − b_a) + b_a` with `ω` the bias-corrected rate: the specific

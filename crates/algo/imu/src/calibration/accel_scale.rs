@@ -22,6 +22,7 @@
 //! reference's body frame, which adds `(Ṙ(t1) − Ṙ(t0)) c` to a window's
 //! velocity change, a few mm/s in a wobbling hand; `c` is solved for too.
 
+use crate::between::knots_between;
 use crate::{ImuError, ImuMeasurement};
 use f2e_geom::{So3, Vec3};
 use nalgebra::{SMatrix, SVector};
@@ -103,29 +104,6 @@ pub fn correct_accel_scale(samples: &[ImuMeasurement], scale_error: &Vec3) -> Ve
             c
         })
         .collect()
-}
-
-/// The specific force at `t0`, at every sample inside `(t0, t1)` and at
-/// `t1` (the ends interpolated), or `None` where the samples do not cover
-/// the interval.
-fn knots_over(samples: &[ImuMeasurement], t0: i64, t1: i64) -> Option<Vec<(i64, Vec3)>> {
-    let after_t0 = samples.partition_point(|s| s.timestamp_ns <= t0);
-    let at_t1 = samples.partition_point(|s| s.timestamp_ns < t1);
-    if after_t0 == 0 || at_t1 >= samples.len() || t1 <= t0 {
-        return None;
-    }
-    let at = |a: &ImuMeasurement, b: &ImuMeasurement, t: i64| {
-        let u = (t - a.timestamp_ns) as f64 / (b.timestamp_ns - a.timestamp_ns).max(1) as f64;
-        (t, a.accel_mps2 + (b.accel_mps2 - a.accel_mps2) * u)
-    };
-    let mut knots = vec![at(&samples[after_t0 - 1], &samples[after_t0], t0)];
-    knots.extend(
-        samples[after_t0..at_t1]
-            .iter()
-            .map(|s| (s.timestamp_ns, s.accel_mps2)),
-    );
-    knots.push(at(&samples[at_t1 - 1], &samples[at_t1], t1));
-    Some(knots)
 }
 
 /// One window: `Σ R_k f_k Δt`, `Σ R_k diag(f_k) Δt`, `Σ R_k Δt`, `T` and
@@ -218,10 +196,10 @@ pub fn estimate_accel_scale(
         // The specific force as a piecewise-linear signal over exactly
         // [t0, t1]: its ends interpolated between the samples around them.
         let mut ok = false;
-        if let Some(knots) = knots_over(samples, t0, t1) {
+        if let Ok(knots) = knots_between(samples, t0, t1) {
             ok = true;
             for pair in knots.windows(2) {
-                let ((ta, fa), (tb, fb)) = (pair[0], pair[1]);
+                let ((ta, fa, _), (tb, fb, _)) = (pair[0], pair[1]);
                 let dt = (tb - ta) as f64 * 1e-9;
                 let Some(r) = rotation_at((ta + tb) / 2) else {
                     ok = false;
