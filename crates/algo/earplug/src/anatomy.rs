@@ -170,6 +170,9 @@ pub struct CanalCandidate {
     pub seen_depth_m: f64,
     /// Median share of azimuth sectors holding skin around the track.
     pub ring_coverage: f64,
+    /// The entrance and axis come from circles fitted to the canal's
+    /// cross-sections (`refine_canal`), not from the centroid track.
+    pub refined: bool,
     /// How canal-like (larger is better; `-inf` when it cannot be a canal).
     pub score: f64,
     /// Seed: 0 is the rough outward, larger ranks are tilted further.
@@ -245,6 +248,7 @@ fn search_canal(
                 radius_m: canal.radius_m,
                 seen_depth_m: canal.seen_depth_m,
                 ring_coverage: canal.ring_coverage,
+                refined: canal.refined,
                 score: canal_score(&canal, &ear.vertices[deepest], &center, &outward),
                 seed_rank: rank,
                 deepest_vertex: deepest,
@@ -277,7 +281,13 @@ fn search_canal(
     }
     // Slices across a tilted seed cut the canal obliquely and misplace where
     // it widens: of the tracks that found the winner's canal, the one seeded
-    // closest to the rough outward measures it.
+    // closest to the rough outward measures it, if its cross-sections gave
+    // circles; else the closest whose did. A centroid track runs along the
+    // wall the scan saw (a half ring's centroid lies 2-3 mm towards it) and
+    // its axis leans with it: 40 degrees off on one reconstructed simulated
+    // ear, whose circle refinement turned it by more than it may
+    // ([`REFINE_MAX_TURN_DEG`]) while two other seeds' tracks of the same
+    // canal, refined, were 4-7 degrees off.
     if let Some(winner) = tracks
         .first()
         .filter(|t| t.score.is_finite())
@@ -286,7 +296,7 @@ fn search_canal(
             .filter(|&k| {
                 tracks[k].score.is_finite() && (tracks[k].entrance - winner).norm() < SAME_CANAL_M
             })
-            .min_by_key(|&k| tracks[k].seed_rank)
+            .min_by_key(|&k| (!tracks[k].refined, tracks[k].seed_rank))
     {
         let chosen = tracks.remove(best);
         tracks.insert(0, chosen);
@@ -413,6 +423,7 @@ fn outer_canal(
         radius_m: canal.radius_m,
         seen_depth_m: canal.seen_depth_m,
         ring_coverage: canal.ring_coverage,
+        refined: canal.refined,
         ..*inner
     })
 }
@@ -502,6 +513,8 @@ struct Canal {
     /// sectors around the track that hold skin: near 1 for a tube, at most
     /// about a half for a crease or a sheet.
     ring_coverage: f64,
+    /// See [`CanalCandidate::refined`].
+    refined: bool,
 }
 
 /// One slab across the canal: centroid and radius statistics.
@@ -646,14 +659,15 @@ fn fit_canal(points: &[Vec3], tip: &Vec3, outward: &Vec3) -> Result<Canal, Earpl
     radii.sort_by(f64::total_cmp);
     coverages.sort_by(f64::total_cmp);
     let slab_radius = radii[radii.len() / 2];
-    let (entrance, axis, radius_m) =
-        refine_canal(points, &entrance, &axis, seen).unwrap_or((entrance, axis, slab_radius));
+    let refined = refine_canal(points, &entrance, &axis, seen);
+    let (entrance, axis, radius_m) = refined.unwrap_or((entrance, axis, slab_radius));
     Ok(Canal {
         entrance,
         axis,
         radius_m,
         seen_depth_m: seen + SKIP_DEEP_SLICES as f64 * SLICE_M,
         ring_coverage: coverages[coverages.len() / 2],
+        refined: refined.is_some(),
     })
 }
 

@@ -171,6 +171,30 @@ fn anatomy_survives_a_tilted_offset_hint() {
     }
 }
 
+/// With no hint (the centroid and mean normal stand in), the track seeded
+/// along the rough outward on these two ears runs along the canal wall it
+/// saw and its circle refinement would turn it further than allowed: its
+/// axis was 25.6 and 27.8 degrees off. Other seeds' tracks of the same
+/// canal, refined, measure it.
+#[test]
+fn a_refined_track_measures_the_canal() {
+    for (subject, side) in [(9, Side::Left), (12, Side::Left)] {
+        let ear = sim_ear::sim_ear(subject, side, false);
+        let lm = ear.scene.landmarks;
+        let a = detect_anatomy(&ear.mesh, None).unwrap();
+        let entrance_err = (a.canal_entrance - lm.canal_entrance).norm();
+        let angle = a.canal_axis.dot(&lm.canal_axis).clamp(-1.0, 1.0).acos();
+        assert!(
+            entrance_err < 3e-3 && angle < 15f64.to_radians(),
+            "S{subject:02} {side:?}: entrance off by {:.2} mm, axis by {:.1} deg",
+            entrance_err * 1e3,
+            angle.to_degrees()
+        );
+        let search = f2e_earplug::canal_candidates(&ear.mesh, None).unwrap();
+        assert!(search.candidates[0].refined);
+    }
+}
+
 /// All 24 ears, raw simulated surfaces (a soup of trimmed pieces, not
 /// filtered by `plug_surface` here; `cargo run --release -p f2e_earplug
 /// --example earplug_dataset` prints all 24). Known failures (2026-12-21):
