@@ -10,14 +10,16 @@
 # (`filtered`: holes grown shut, smoothed, blended over time;
 # `filterspace` without the temporal part, `filtertime` with it alone), an
 # IMU whose axes misread by 0.3-1 % (`imuscale`) or that loses 10 % of its
-# samples (`imudrop`). One row per variant and capture:
+# samples (`imudrop`), a head that moves during the scan (`headrest`: 0.1
+# degree and 0.2 mm RMS, as on a chin rest; `headfree`: 0.5 degree and 1 mm,
+# as in a free-hand self-scan; both guesses). One row per variant and capture:
 # ATE (mm), ear Chamfer (mm), completeness at 0.5 mm, IMU-offset error (ms),
 # plug checks and volume, the plug's canal entrance and axis against the
 # true canal's, seconds. Recordings are cached in bench/robustness/.data.
 #
 #   bench/robustness/sweep.sh [SEED] [VARIANTS...]
 #
-# Variants: default jitter drop jitterdrop hz30 res320 noise2x drift fx520 far arc160 lens lensraw filtered filterspace filtertime imuscale imudrop
+# Variants: default jitter drop jitterdrop hz30 res320 noise2x drift fx520 far arc160 lens lensraw filtered filterspace filtertime imuscale imudrop headrest headfree
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
@@ -53,6 +55,8 @@ sim_toml() {
     # IMU variants add keys to the [imu] table above.
     imuscale) printf 'gyro_scale_error = [0.005, -0.004, 0.003]\naccel_scale_error = [0.01, -0.008, 0.006]\n' ;;
     imudrop) printf 'sample_drop_probability = 0.1\n' ;;
+    headrest) printf '[head]\nrotation_rms_deg = 0.1\ntranslation_rms_m = 0.0002\n' ;;
+    headfree) printf '[head]\nrotation_rms_deg = 0.5\ntranslation_rms_m = 0.001\n' ;;
     *) echo "unknown variant $1" >&2; exit 2 ;;
   esac
 }

@@ -38,6 +38,8 @@ pub struct SimConfig {
     pub imu: ImuConfig,
     /// Robot arm (robot captures only).
     pub robot: RobotConfig,
+    /// The subject's head moving during the scan (off by default).
+    pub head: HeadMotionConfig,
 }
 
 impl Default for SimConfig {
@@ -58,6 +60,7 @@ impl Default for SimConfig {
             trajectory: TrajectoryConfig::default(),
             imu: ImuConfig::default(),
             robot: RobotConfig::default(),
+            head: HeadMotionConfig::default(),
         }
     }
 }
@@ -390,6 +393,38 @@ impl Default for ImuConfig {
             gyro_scale_error: [0.0; 3],
             accel_scale_error: [0.0; 3],
             sample_drop_probability: 0.0,
+        }
+    }
+}
+
+/// The subject's head moving in the lab while it is scanned
+/// ([`crate::head_motion`], an UNVERIFIED model): the arm's joints and the
+/// IMU measure the camera in the lab, the depth frames relative to the head.
+/// The ground truth (`groundtruth/trajectory.tum`, the landmarks, the
+/// surface) is in the head's frame; `world_from_base` is the arm's base in
+/// the head's rest pose. Off (both RMS 0) by default. Guesses: a chin rest
+/// leaves about 0.1 degree and 0.2 mm, a free-hand self-scan about 0.5
+/// degree and 1 mm.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HeadMotionConfig {
+    /// RMS of the head's rotation angle about the pivot, degrees. Default 0.
+    pub rotation_rms_deg: f64,
+    /// RMS of the pivot's shift, m. Default 0.
+    pub translation_rms_m: f64,
+    /// Fastest component of the motion, Hz (breathing is about 0.25). Default 0.4.
+    pub max_frequency_hz: f64,
+    /// The pivot (the neck) below the head's centre, m. Default 0.12.
+    pub pivot_below_head_center_m: f64,
+}
+
+impl Default for HeadMotionConfig {
+    fn default() -> Self {
+        Self {
+            rotation_rms_deg: 0.0,
+            translation_rms_m: 0.0,
+            max_frequency_hz: 0.4,
+            pivot_below_head_center_m: 0.12,
         }
     }
 }

@@ -11,6 +11,7 @@
 //! | [`config`] | [`SimConfig`] and its nested configs, with the realistic defaults |
 //! | [`ear_shape`] | the parametric ear and head: [`EarShape`], height field, helix and canal |
 //! | [`head_mesh`] | triangulating it (and the feature card) into one trimmed mesh |
+//! | [`head_motion`] | the subject's head moving in the lab during the scan |
 //! | [`subject`] | per-subject shapes, left/right differences, skin tone, from seeds |
 //! | [`scene`] | [`Scene`]: the world-frame mesh, BVH, materials, landmarks; external meshes |
 //! | [`bvh`] | the ray-casting hierarchy |
@@ -35,6 +36,7 @@ pub mod depth_noise;
 pub mod ear_shape;
 pub mod error;
 pub mod head_mesh;
+pub mod head_motion;
 pub mod imu_sim;
 pub mod ned_kinematics;
 pub mod raycast;

@@ -9,6 +9,7 @@ use crate::depth_filter::DepthFilter;
 use crate::depth_noise::{round_to_f16, sense_depth};
 use crate::error::SimError;
 use crate::head_mesh::Material;
+use crate::head_motion::HeadMotion;
 use crate::imu_sim::{ImuSimulation, imu_from_camera, simulate_imu};
 use crate::raycast::cast_image_through;
 use crate::robot_plan::plan_robot_sweep;
@@ -122,6 +123,18 @@ fn validate(cfg: &SimConfig) -> Result<(), SimError> {
              hold_frames <= 100",
         );
     }
+    let h = &cfg.head;
+    if !(in_range(h.rotation_rms_deg, 10.0)
+        && in_range(h.translation_rms_m, 0.02)
+        && h.max_frequency_hz.is_finite()
+        && h.max_frequency_hz > 0.0
+        && in_range(h.pivot_below_head_center_m, 0.5))
+    {
+        return bad(
+            "head: rotation_rms_deg in [0, 10], translation_rms_m in [0, 0.02], \
+             max_frequency_hz > 0, pivot_below_head_center_m in [0, 0.5]",
+        );
+    }
     if !(1..=100).contains(&cfg.jpeg_quality) {
         return bad("jpeg_quality must be in 1..=100");
     }
@@ -207,6 +220,8 @@ struct Plan {
     /// The frames that are taken: (nominal frame number, trajectory time s),
     /// in time order.
     shots: Vec<(u32, f64)>,
+    /// The head's motion in the lab, if it moves (`[head]`).
+    head: Option<HeadMotion>,
 }
 
 /// When each frame is taken (camera.frame_time_jitter_s) and which are
@@ -259,6 +274,11 @@ fn plan(cfg: &SimConfig, scene: &Scene) -> Result<Plan, SimError> {
         origin_ns: 1_000_000_000_000 + (cfg.seed % 1000) as i64 * 1_000_000_000,
         imu_from_camera: imu_from_camera(&cfg.imu),
         shots: shot_schedule(cfg, duration_s),
+        head: HeadMotion::new(
+            &cfg.head,
+            duration_s,
+            &mut ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, "head", 0)),
+        ),
     })
 }
 
@@ -267,7 +287,14 @@ fn render_frame(cfg: &SimConfig, p: &Prepared, i: usize) -> (Frame, Se3) {
     let (scene, plan, camera) = (&p.scene, &p.plan, &p.camera);
     let distortion = p.distortion.as_ref();
     let (k, t) = plan.shots[i];
-    let pose = plan.path.traj().world_from_camera(t);
+    // The path is the camera's in the lab; the scene is the head, which
+    // moves in it: render (and record as the truth) the camera relative to
+    // the head.
+    let lab_from_camera = plan.path.traj().world_from_camera(t);
+    let pose = match &plan.head {
+        Some(head) => head.lab_from_head(t).inverse() * lab_from_camera,
+        None => lab_from_camera,
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, "frame", k as u64));
     let max_m = cfg.noise.max_range_m * 1.2;
     let rays = cast_image_through(scene, camera, distortion, &pose, max_m);
@@ -451,6 +478,8 @@ fn truth_json(
         "camera": cfg.camera,
         "trajectory": cfg.trajectory,
         "robot_config": cfg.robot,
+        "head_motion": cfg.head,
+        "head_motion_convention": "the camera poses are relative to the head; joints and IMU measure the camera in the lab (the head frame at rest), in which the head moves by head_motion",
         "shape": ear_shape(cfg),
         "shape_config": cfg.shape,
         "frames": cfg.frames,

@@ -282,3 +282,43 @@ fn imu_scale_errors_and_dropped_samples() {
         assert!((e.gyro_radps - s.gyro_radps).norm() < 1e-12);
     }
 }
+
+/// With `[head]` motion, the arm's joints still give the camera in the lab,
+/// while the ground truth is the camera relative to the moving head: the two
+/// differ at the ear by about the configured sway, and by nothing without it.
+#[test]
+fn a_moving_head_separates_the_arm_from_the_truth() {
+    let disagreement = |rotation_rms_deg: f64, translation_rms_m: f64| {
+        let mut cfg = tiny(SimConfig::robot_default(23), 41);
+        cfg.head.rotation_rms_deg = rotation_rms_deg;
+        cfg.head.translation_rms_m = translation_rms_m;
+        let (_, gt) = simulate_in_memory(&cfg).expect("simulate");
+        let base = gt.world_from_base.expect("base");
+        let flange = gt.flange_from_camera.expect("flange");
+        let ear = gt.landmarks.ear_center;
+        let sq: Vec<f64> = gt
+            .joints_at_frames_rad
+            .as_ref()
+            .expect("true joints")
+            .iter()
+            .zip(&gt.world_from_camera)
+            .map(|(q, (_, head_from_camera))| {
+                let lab_from_camera = base * ned_base_from_flange(q) * flange;
+                // Where the ear is seen from the camera, in the lab.
+                let seen = lab_from_camera * head_from_camera.inverse();
+                (seen.transform_point(&ear) - ear).norm_squared()
+            })
+            .collect();
+        (sq.iter().sum::<f64>() / sq.len() as f64).sqrt()
+    };
+    assert!(disagreement(0.0, 0.0) < 1e-9);
+    // A 0.3 degree turn about the neck moves the ear by about 1 mm.
+    let moved = disagreement(0.3, 0.5e-3);
+    assert!((3e-4..4e-3).contains(&moved), "{moved} m");
+    let bad = {
+        let mut cfg = tiny(SimConfig::robot_default(23), 3);
+        cfg.head.max_frequency_hz = f64::NAN;
+        simulate_in_memory(&cfg)
+    };
+    assert!(bad.is_err());
+}
