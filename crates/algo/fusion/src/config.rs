@@ -122,10 +122,15 @@ pub struct FusionConfig {
     /// Estimate the gyroscope's per-axis scale-factor errors against the
     /// arm's rotations (robot scans) or the registration-only graph's and
     /// correct the gyro where they are significant, before the IMU edges
-    /// are built. Default true.
+    /// are built. Default false: on the 96 simulated recordings, whose IMUs
+    /// have no scale error, the closed-form estimates passed the
+    /// significance test on 36 (by 0.2-1.2 %, the gyro's x free-hand, the
+    /// accelerometer's y on robot scans) and the corrections made the
+    /// trajectory worse (ATE median 0.115 -> 0.143 mm, up to 0.10 -> 0.48
+    /// mm). Turn it on for an IMU known to misread by more than about 1 %.
     pub estimate_gyro_scale: bool,
     /// The same for the accelerometer, against the arm's velocity changes
-    /// (robot scans only). Default true.
+    /// (robot scans only). Default false (see `estimate_gyro_scale`).
     pub estimate_accel_scale: bool,
     /// A gyroscope scale-factor error per axis known from elsewhere (a
     /// Kalibr or OpenVINS calibration), `ω_meas = (1 + s) ⊙ ω_true + b`:
@@ -173,8 +178,8 @@ impl Default for FusionConfig {
             gravity_direction_prior_sigma_rad: 0.05,
             imu_lever_arm_prior_sigma_m: 0.02,
             imu_rotation_prior_sigma_rad: 0.05,
-            estimate_gyro_scale: true,
-            estimate_accel_scale: true,
+            estimate_gyro_scale: false,
+            estimate_accel_scale: false,
             known_gyro_scale_error: None,
             known_accel_scale_error: None,
             max_iterations: 50,

@@ -259,12 +259,15 @@ fn robot_scan_calibrates_imu_scale_factors() {
     cfg.imu.accel_scale_error = [0.01, -0.008, 0.006];
     let (rec, truth) = simulate_in_memory(&cfg).unwrap();
     let prepared = clouds(&rec, &RegistrationConfig::default());
-    let estimated = run_on(&rec, truth.clone(), &prepared, &sources(true, true));
-    let ignored = FusionConfig {
-        estimate_gyro_scale: false,
-        estimate_accel_scale: false,
+    let asked = FusionConfig {
+        estimate_gyro_scale: true,
+        estimate_accel_scale: true,
         ..sources(true, true)
     };
+    let estimated = run_on(&rec, truth.clone(), &prepared, &asked);
+    // The default leaves the scale factors alone.
+    let ignored = sources(true, true);
+    assert!(!ignored.estimate_gyro_scale && !ignored.estimate_accel_scale);
     let ignored = run_on(&rec, truth, &prepared, &ignored);
     let c = &estimated.result.calibration;
     let (g, a) = (c.gyro_scale_error.unwrap(), c.accel_scale_error.unwrap());
