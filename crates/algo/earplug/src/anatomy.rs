@@ -279,10 +279,7 @@ fn search_canal(
     if let Some(top) = tracks.first().map(|t| t.score).filter(|s| s.is_finite())
         && let Some(k) = (0..tracks.len())
             .filter(|&k| tracks[k].score >= top - SCORE_TIE_M)
-            .min_by_key(|&k| {
-                let sectors = (tracks[k].ring_coverage * RING_SECTORS as f64).round() as i64;
-                (-sectors, tracks[k].seed_rank)
-            })
+            .min_by_key(|&k| (-sectors_with_skin(&tracks[k]), tracks[k].seed_rank))
     {
         let chosen = tracks.remove(k);
         tracks.insert(0, chosen);
@@ -295,7 +292,10 @@ fn search_canal(
     // its axis leans with it: 40 degrees off on one reconstructed simulated
     // ear, whose circle refinement turned it by more than it may
     // ([`REFINE_MAX_TURN_DEG`]) while two other seeds' tracks of the same
-    // canal, refined, were 4-7 degrees off.
+    // canal, refined, were 4-7 degrees off. Among refined tracks, again the
+    // more tube-like first: on 96 reconstructed simulated ears (no hint),
+    // 81 chose a track within 3 mm and 20 degrees of the true canal, 72
+    // with the least tilted seed first (true surfaces: unchanged).
     if let Some(winner) = tracks
         .first()
         .filter(|t| t.score.is_finite())
@@ -304,7 +304,13 @@ fn search_canal(
             .filter(|&k| {
                 tracks[k].score.is_finite() && (tracks[k].entrance - winner).norm() < SAME_CANAL_M
             })
-            .min_by_key(|&k| (!tracks[k].refined, tracks[k].seed_rank))
+            .min_by_key(|&k| {
+                (
+                    !tracks[k].refined,
+                    -sectors_with_skin(&tracks[k]),
+                    tracks[k].seed_rank,
+                )
+            })
     {
         let chosen = tracks.remove(best);
         tracks.insert(0, chosen);
@@ -434,6 +440,11 @@ fn outer_canal(
         refined: canal.refined,
         ..*inner
     })
+}
+
+/// How many of the [`RING_SECTORS`] around a track hold skin (median over its slabs).
+fn sectors_with_skin(track: &CanalCandidate) -> i64 {
+    (track.ring_coverage * RING_SECTORS as f64).round() as i64
 }
 
 /// The rough outward and the directions tilted from it by [`SEED_TILTS_DEG`]
