@@ -412,9 +412,11 @@ pub struct HeadMotionConfig {
     pub rotation_rms_deg: f64,
     /// RMS of the pivot's shift, m. Default 0.
     pub translation_rms_m: f64,
-    /// Fastest component of the motion, Hz (breathing is about 0.25). Default 0.4.
+    /// Fastest component of the motion, Hz (breathing is about 0.25),
+    /// 0.03-2. Default 0.4.
     pub max_frequency_hz: f64,
-    /// The pivot (the neck) below the head's centre, m. Default 0.12.
+    /// The pivot (the neck) below the head's centre, m (the simulator's
+    /// head: an external mesh's origin is not its head's centre). Default 0.12.
     pub pivot_below_head_center_m: f64,
 }
 

@@ -14,7 +14,12 @@
 //! log-uniformly in [[`MIN_FREQUENCY_HZ`], `max_frequency_hz`] and random
 //! phases, scaled so that over the recording the rotation angle and the
 //! pivot's shift have the configured RMS. The lab frame is the head frame at
-//! rest (time 0 is not special: the motion is about the rest pose).
+//! rest: the motion is about the rest pose, not from it (its slowest
+//! components act as offsets over a 10 s scan, so `lab_from_head(0)` is not
+//! the identity). Limits: the pivot assumes the simulator's own head (origin
+//! at the head's centre, z up), not an external mesh; the scene's light
+//! moves with the head (it stays in the scene's frame), which changes the
+//! shading only by the head's small turn.
 
 use crate::config::HeadMotionConfig;
 use f2e_geom::{Se3, Vec3, Vec6};
@@ -23,7 +28,7 @@ use rand::Rng;
 /// Sinusoids per axis.
 const COMPONENTS: usize = 4;
 /// Lowest frequency of a component, Hz (a slow drift over a 10 s scan).
-const MIN_FREQUENCY_HZ: f64 = 0.03;
+pub const MIN_FREQUENCY_HZ: f64 = 0.03;
 /// Samples over the recording used to scale the motion to its RMS.
 const RMS_SAMPLES: usize = 512;
 

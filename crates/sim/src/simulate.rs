@@ -9,7 +9,11 @@ use crate::depth_filter::DepthFilter;
 use crate::depth_noise::{round_to_f16, sense_depth};
 use crate::error::SimError;
 use crate::head_mesh::Material;
-use crate::head_motion::HeadMotion;
+use crate::head_motion::{HeadMotion, MIN_FREQUENCY_HZ};
+
+/// Fastest head motion the simulator draws, Hz: a head sways, it does not
+/// shake (and faster would alias at the frame rate).
+const MAX_HEAD_FREQUENCY_HZ: f64 = 2.0;
 use crate::imu_sim::{ImuSimulation, imu_from_camera, simulate_imu};
 use crate::raycast::cast_image_through;
 use crate::robot_plan::plan_robot_sweep;
@@ -41,7 +45,8 @@ pub struct GroundTruthData {
     pub landmarks: Landmarks,
     /// Camera-to-IMU extrinsic.
     pub imu_from_camera: Se3,
-    /// Robot base in the world (robot captures).
+    /// Robot base in the world (robot captures): in the lab, which is the
+    /// head frame only while the head is still (`[head]`).
     pub world_from_base: Option<Se3>,
     /// Camera on the flange (robot captures).
     pub flange_from_camera: Option<Se3>,
@@ -126,13 +131,12 @@ fn validate(cfg: &SimConfig) -> Result<(), SimError> {
     let h = &cfg.head;
     if !(in_range(h.rotation_rms_deg, 10.0)
         && in_range(h.translation_rms_m, 0.02)
-        && h.max_frequency_hz.is_finite()
-        && h.max_frequency_hz > 0.0
+        && (MIN_FREQUENCY_HZ..=MAX_HEAD_FREQUENCY_HZ).contains(&h.max_frequency_hz)
         && in_range(h.pivot_below_head_center_m, 0.5))
     {
         return bad(
             "head: rotation_rms_deg in [0, 10], translation_rms_m in [0, 0.02], \
-             max_frequency_hz > 0, pivot_below_head_center_m in [0, 0.5]",
+             max_frequency_hz in [0.03, 2], pivot_below_head_center_m in [0, 0.5]",
         );
     }
     if !(1..=100).contains(&cfg.jpeg_quality) {

@@ -1,5 +1,6 @@
 //! The IMU integrated between frames reproduces the true motion within its
-//! noise; FK of the logged joints reproduces the camera poses.
+//! noise; FK of the logged joints reproduces the camera poses (in the lab,
+//! which is the head's frame while the head is still).
 
 mod common;
 use common::small;
@@ -312,9 +313,11 @@ fn a_moving_head_separates_the_arm_from_the_truth() {
         (sq.iter().sum::<f64>() / sq.len() as f64).sqrt()
     };
     assert!(disagreement(0.0, 0.0) < 1e-9);
-    // A 0.3 degree turn about the neck moves the ear by about 1 mm.
+    // A 0.3 degree turn about the neck (about 0.15 m from the ear) and a
+    // 0.5 mm shift move the ear by about 0.8 mm RMS (the RMS over the
+    // recording, sampled at 41 frames here).
     let moved = disagreement(0.3, 0.5e-3);
-    assert!((3e-4..4e-3).contains(&moved), "{moved} m");
+    assert!((5e-4..1.2e-3).contains(&moved), "{moved} m");
     let bad = {
         let mut cfg = tiny(SimConfig::robot_default(23), 3);
         cfg.head.max_frequency_hz = f64::NAN;

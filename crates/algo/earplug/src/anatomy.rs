@@ -6,9 +6,10 @@
 //!    when the outward is right; as it is rough, the deepest points under
 //!    the outward tilted by 15 and 30 degrees in 8 azimuths are tried too,
 //!    and the most canal-like track (a narrow tube running into the head
-//!    whose start lies deepest, near the centre) wins; of the tracks that
-//!    reach its canal, the one seeded closest to the rough outward is
-//!    measured (oblique slices misplace the entrance);
+//!    whose start lies deepest, near the centre) wins, the more tube-like
+//!    of equally deep ones; of the tracks that reach its canal, a
+//!    circle-refined one is measured, the more tube-like, then the one seeded
+//!    closest to the rough outward (oblique slices misplace the entrance);
 //! 3. the canal: 1 mm slices along the track, outward from the deepest
 //!    point, each re-centred on its centroid; while a slice is a narrow ring
 //!    it is canal; the first slice that widens is the entrance (the canal
@@ -134,8 +135,8 @@ const CANAL_MIN_RING_COVERAGE: f64 = 0.7;
 const CANAL_MAX_SEEN_DEPTH_M: f64 = 32e-3;
 /// Empty slabs a canal track bridges (a gap in the scanned canal wall).
 const GAP_SLABS: usize = 2;
-/// Tracks whose scores differ by less than this are equally deep: the one
-/// seeded closest to the rough outward wins, m.
+/// Tracks whose scores differ by less than this are equally deep: the more
+/// tube-like wins, then the one seeded closest to the rough outward, m.
 const SCORE_TIE_M: f64 = 0.5e-3;
 /// Tracks whose entrances are closer than this found the same canal, m.
 const SAME_CANAL_M: f64 = 5e-3;
@@ -184,8 +185,9 @@ pub struct CanalCandidate {
 /// The multi-start canal search's outcome.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct CanalSearch {
-    /// Every track, best first (the winner's canal measured by the track
-    /// seeded closest to the rough outward), implausible ones (score `-inf`) last.
+    /// Every track, best first (the winner's canal measured by a refined,
+    /// tube-like track seeded close to the rough outward; see
+    /// `search_canal`), implausible ones (score `-inf`) last.
     pub candidates: Vec<CanalCandidate>,
     /// The rough ear centre the search was made around, m.
     pub center: Vec3,
@@ -284,18 +286,19 @@ fn search_canal(
         let chosen = tracks.remove(k);
         tracks.insert(0, chosen);
     }
-    // Slices across a tilted seed cut the canal obliquely and misplace where
-    // it widens: of the tracks that found the winner's canal, the one seeded
-    // closest to the rough outward measures it, if its cross-sections gave
-    // circles; else the closest whose did. A centroid track runs along the
-    // wall the scan saw (a half ring's centroid lies 2-3 mm towards it) and
-    // its axis leans with it: 40 degrees off on one reconstructed simulated
-    // ear, whose circle refinement turned it by more than it may
-    // ([`REFINE_MAX_TURN_DEG`]) while two other seeds' tracks of the same
-    // canal, refined, were 4-7 degrees off. Among refined tracks, again the
-    // more tube-like first: on 96 reconstructed simulated ears (no hint),
-    // 81 chose a track within 3 mm and 20 degrees of the true canal, 72
-    // with the least tilted seed first (true surfaces: unchanged).
+    // Of the tracks that found the winner's canal, one whose cross-sections
+    // gave circles measures it, the more tube-like first, then the one
+    // seeded closest to the rough outward (slices across a tilted seed cut
+    // the canal obliquely and misplace where it widens). A centroid track
+    // runs along the wall the scan saw (a half ring's centroid lies 2-3 mm
+    // towards it) and its axis leans with it: 40 degrees off on one
+    // reconstructed simulated ear, whose circle refinement turned it by
+    // more than it may ([`REFINE_MAX_TURN_DEG`]) while two other seeds'
+    // tracks of the same canal, refined, were 4-7 degrees off. On 96
+    // reconstructed simulated ears (no hint), 81 chose a track within 3 mm
+    // and 20 degrees of the true canal; 72 with the least tilted refined
+    // seed first, 68 with the least tilted seed alone (true surfaces:
+    // unchanged by the tube-likeness).
     if let Some(winner) = tracks
         .first()
         .filter(|t| t.score.is_finite())

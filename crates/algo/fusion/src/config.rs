@@ -126,7 +126,7 @@ pub struct FusionConfig {
     /// have no scale error, the closed-form estimates passed the
     /// significance test on 36 (by 0.2-1.2 %, the gyro's x free-hand, the
     /// accelerometer's y on robot scans) and the corrections made the
-    /// trajectory worse (ATE median 0.115 -> 0.143 mm, up to 0.10 -> 0.48
+    /// trajectory worse (ATE median 0.116 -> 0.143 mm, up to 0.10 -> 0.48
     /// mm). Turn it on for an IMU known to misread by more than about 1 %.
     pub estimate_gyro_scale: bool,
     /// The same for the accelerometer, against the arm's velocity changes

@@ -269,6 +269,13 @@ fn robot_scan_calibrates_imu_scale_factors() {
     let ignored = sources(true, true);
     assert!(!ignored.estimate_gyro_scale && !ignored.estimate_accel_scale);
     let ignored = run_on(&rec, truth, &prepared, &ignored);
+    let left_alone = &ignored.result.calibration;
+    assert!(
+        [left_alone.gyro_scale_error, left_alone.accel_scale_error]
+            .iter()
+            .all(|s| s.is_none_or(|v| v.iter().all(|x| *x == 0.0))),
+        "scale factors corrected by default: {left_alone:?}"
+    );
     let c = &estimated.result.calibration;
     let (g, a) = (c.gyro_scale_error.unwrap(), c.accel_scale_error.unwrap());
     eprintln!(
