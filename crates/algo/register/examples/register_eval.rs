@@ -46,7 +46,12 @@ fn clouds(config: &SimConfig) -> (Vec<PointCloud>, Vec<Se3>) {
         rec.frames.len(),
         t0.elapsed().as_secs_f64()
     );
-    let mut cfg = DepthToCloudConfig::default();
+    // 1 mm voxels, as the targets and the Open3D tables have them.
+    let mut cfg = DepthToCloudConfig {
+        voxel_size_m: 0.001,
+        periphery_radius_m: 0.0,
+        ..Default::default()
+    };
     if let Some(v) = std::env::var("F2E_VOXEL").ok().and_then(|v| v.parse().ok()) {
         cfg.voxel_size_m = v;
     }

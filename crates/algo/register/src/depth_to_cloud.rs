@@ -6,7 +6,8 @@
 //! with the intrinsics scaled to the depth map, optional crop to a sphere
 //! around the scan target (the surface the camera is aimed at: a scan keeps
 //! the ear near the image centre), colour lookup in the RGB image,
-//! voxel downsampling (Open3D's voxel averaging), PCA normals oriented towards
+//! voxel downsampling (Open3D's voxel averaging; coarser beyond a periphery
+//! radius around the scan target when one is set), PCA normals oriented towards
 //! the camera centre.
 
 use crate::error::RegisterError;
@@ -49,16 +50,31 @@ pub struct DepthToCloudConfig {
     /// keeps everything. The target is the point on the optical axis at the
     /// median valid depth of the central window (see
     /// `target_window_fraction`): the ear the camera is aimed at. Default
-    /// 70 mm: a whole adult ear (50–75 mm long) with a ring of the head around
-    /// it, whose extra geometry halves the pose error of a 50 mm ball
-    /// (measured: mean ATE over 6 simulated scans 0.29 -> 0.16 mm, at about
-    /// twice the registration time); background beyond only costs time.
+    /// 110 mm: a whole adult ear (50–75 mm long) with the side of the head
+    /// around it. TrueDepth's depth noise is spatially correlated (2-3 mm
+    /// patches on the skin), so a pose is only as good as the number of
+    /// independent patches the clouds hold: more area helps, finer voxels
+    /// hardly do (see `periphery_radius_m`). Measured on the 96 simulated
+    /// recordings of `simulate-dataset` (camera ATE median / mean, mm): a 50
+    /// mm ball 0.157 / 0.176, 70 mm 0.116 / 0.134, 90 mm 0.106 / 0.120, all
+    /// at 1 mm voxels; 110 mm with the default voxels 0.106 / 0.116.
     pub target_crop_radius_m: f64,
     /// Side of the central window that locates the scan target, as a fraction
     /// of the image's width and height. Default 0.2.
     pub target_window_fraction: f64,
-    /// Voxel edge for downsampling, metres; 0 keeps every pixel. Default 1 mm.
+    /// Voxel edge for downsampling, metres; 0 keeps every pixel. Default
+    /// 1.5 mm: at 70 mm, 1.5 mm voxels cost 0.004 mm of ATE median against
+    /// 1 mm ones (0.120 / 0.140 mm) for half the trajectory's time.
     pub voxel_size_m: f64,
+    /// Beyond this distance from the scan target the cloud is downsampled
+    /// with `periphery_voxel_size_m` instead of `voxel_size_m`, metres; 0
+    /// uses `voxel_size_m` everywhere (and so does a cloud without the target
+    /// crop). Default 70 mm: the ear and its surroundings at the finer
+    /// voxels, the rest of the head coarser, where it still adds independent
+    /// noise patches at a third of the points.
+    pub periphery_radius_m: f64,
+    /// Voxel edge beyond `periphery_radius_m`, metres. Default 2.5 mm.
+    pub periphery_voxel_size_m: f64,
     /// Neighbourhood of the normal fit (after downsampling).
     pub normal: NormalConfig,
 }
@@ -70,9 +86,11 @@ impl Default for DepthToCloudConfig {
             max_depth_m: 0.5,
             flying_pixel_max_jump_ratio: 0.02,
             roi: None,
-            target_crop_radius_m: 0.07,
+            target_crop_radius_m: 0.11,
             target_window_fraction: 0.2,
-            voxel_size_m: 0.001,
+            voxel_size_m: 0.0015,
+            periphery_radius_m: 0.07,
+            periphery_voxel_size_m: 0.0025,
             normal: NormalConfig::default(),
         }
     }
@@ -109,6 +127,20 @@ impl DepthToCloudConfig {
         }
         if !(self.voxel_size_m >= 0.0 && self.voxel_size_m.is_finite()) {
             return bad(format!("voxel_size_m {} must be >= 0", self.voxel_size_m));
+        }
+        if !(self.periphery_radius_m >= 0.0 && self.periphery_radius_m.is_finite()) {
+            return bad(format!(
+                "periphery_radius_m {} must be >= 0",
+                self.periphery_radius_m
+            ));
+        }
+        if self.periphery_radius_m > 0.0
+            && !(self.periphery_voxel_size_m > 0.0 && self.periphery_voxel_size_m.is_finite())
+        {
+            return bad(format!(
+                "periphery_voxel_size_m {} must be > 0",
+                self.periphery_voxel_size_m
+            ));
         }
         if !(self.normal.radius_m > 0.0) || self.normal.max_neighbors < 3 {
             return bad(format!(
@@ -173,8 +205,12 @@ pub fn depth_to_cloud(
         None
     };
     let r2 = config.target_crop_radius_m.powi(2);
-    let mut points = Vec::new();
-    let mut colors = Vec::new();
+    // Points beyond the periphery radius go to the second cloud.
+    let p2 = match target {
+        Some(_) if config.periphery_radius_m > 0.0 => config.periphery_radius_m.powi(2),
+        _ => f64::INFINITY,
+    };
+    let mut parts = [(Vec::new(), Vec::new()), (Vec::new(), Vec::new())];
     for row in r0..r1 {
         for col in c0..c1 {
             let i = row * w + col;
@@ -182,27 +218,51 @@ pub fn depth_to_cloud(
                 continue;
             }
             let p = camera.back_project_pixel(col as u32, row as u32, depth_m[i] as f64);
-            if target.is_some_and(|t| (p - t).norm_squared() > r2) {
+            let d2 = target.map_or(0.0, |t| (p - t).norm_squared());
+            if d2 > r2 {
                 continue;
             }
+            let (points, colors) = &mut parts[usize::from(d2 > p2)];
             points.push(p);
             if let (Some((data, _, _)), Some(scale)) = (rgb, &color_scale) {
                 colors.push(block_mean_color(data, scale, col, row));
             }
         }
     }
-    if points.is_empty() {
+    if parts.iter().all(|(points, _)| points.is_empty()) {
         return Err(RegisterError::Empty(
             "depth map after range, validity, flying-pixel and region filtering",
         ));
     }
-    let mut cloud = PointCloud::from_points(points);
-    if rgb.is_some() {
-        cloud.colors = Some(colors);
+    let mut cloud: Option<PointCloud> = None;
+    for ((points, colors), voxel_m) in parts
+        .into_iter()
+        .zip([config.voxel_size_m, config.periphery_voxel_size_m])
+    {
+        if points.is_empty() {
+            continue;
+        }
+        let mut part = PointCloud::from_points(points);
+        if rgb.is_some() {
+            part.colors = Some(colors);
+        }
+        if voxel_m > 0.0 {
+            part = voxel_downsample(&part, voxel_m)?;
+        }
+        cloud = Some(match cloud {
+            None => part,
+            Some(mut core) => {
+                core.points.extend(part.points);
+                if let (Some(c), Some(p)) = (&mut core.colors, part.colors) {
+                    c.extend(p);
+                }
+                core
+            }
+        });
     }
-    if config.voxel_size_m > 0.0 {
-        cloud = voxel_downsample(&cloud, config.voxel_size_m)?;
-    }
+    let Some(mut cloud) = cloud else {
+        return Err(RegisterError::Empty("depth map after downsampling"));
+    };
     let mut normals = estimate_normals_indexed(&cloud, &config.normal);
     orient_normals_towards(&cloud.points, &mut normals, &Vec3::zeros());
     cloud.normals = Some(normals);
@@ -437,6 +497,55 @@ mod tests {
         }
         let err = depth_to_cloud(&depth, 100, 80, &cam, None, &config).unwrap_err();
         assert!(err.to_string().contains("central window"), "{err}");
+    }
+
+    #[test]
+    fn the_periphery_is_downsampled_coarser_and_the_core_is_untouched() {
+        // A wall 0.2 m away seen at 1 mm per pixel: 1 mm voxels within 20 mm
+        // of the target, 3 mm beyond it up to the 50 mm crop.
+        let cam = PinholeCamera::new(200.0, 200.0, 60.0, 60.0, 120, 120).unwrap();
+        let depth = vec![0.2f32; 120 * 120];
+        let fine = DepthToCloudConfig {
+            voxel_size_m: 0.001,
+            target_crop_radius_m: 0.05,
+            periphery_radius_m: 0.0,
+            ..Default::default()
+        };
+        let mixed = DepthToCloudConfig {
+            periphery_radius_m: 0.02,
+            periphery_voxel_size_m: 0.003,
+            ..fine.clone()
+        };
+        let a = depth_to_cloud(&depth, 120, 120, &cam, None, &fine).unwrap();
+        let b = depth_to_cloud(&depth, 120, 120, &cam, None, &mixed).unwrap();
+        let target = Vec3::new(0.0, 0.0, 0.2);
+        let near =
+            |c: &PointCloud, r: f64| c.points.iter().filter(|p| (*p - target).norm() < r).count();
+        // Well inside the core the clouds agree point for point (the voxel
+        // grids are the same; only voxels cut by the 20 mm sphere differ).
+        let core = |c: &PointCloud| {
+            let mut v: Vec<[i64; 3]> = c
+                .points
+                .iter()
+                .filter(|p| (*p - target).norm() < 0.018)
+                .map(|p| [0, 1, 2].map(|k| (p[k] * 1e9).round() as i64))
+                .collect();
+            v.sort_unstable();
+            v
+        };
+        assert_eq!(core(&a), core(&b));
+        // The ring from 22 mm to 50 mm holds about (1/3)² as many points.
+        let ring = |c: &PointCloud| near(c, 0.05) - near(c, 0.022);
+        let ratio = ring(&b) as f64 / ring(&a) as f64;
+        assert!((0.08..0.14).contains(&ratio), "ring ratio {ratio}");
+        assert!(b.points.iter().all(|p| (p - target).norm() <= 0.05 + 1e-3));
+        assert_eq!(b.normals.as_ref().map(Vec::len), Some(b.len()));
+        // A bad periphery voxel is an error when the periphery is on.
+        let bad = DepthToCloudConfig {
+            periphery_voxel_size_m: 0.0,
+            ..mixed
+        };
+        assert!(depth_to_cloud(&depth, 120, 120, &cam, None, &bad).is_err());
     }
 
     #[test]

@@ -9,7 +9,12 @@ use f2e_geom::{PointCloud, Se3, Vec3, Vec6};
 use f2e_register::*;
 
 fn views(xi_a: [f64; 6], xi_b: [f64; 6]) -> (PointCloud, PointCloud, Se3) {
-    let cfg = DepthToCloudConfig::default();
+    // The registration targets are for 1 mm voxels.
+    let cfg = DepthToCloudConfig {
+        voxel_size_m: 0.001,
+        periphery_radius_m: 0.0,
+        ..Default::default()
+    };
     let (wa, wb) = (pose(xi_a), pose(xi_b));
     let a = view_cloud(&wa, 1e-4, 1, &cfg);
     let b = view_cloud(&wb, 1e-4, 2, &cfg);
