@@ -57,7 +57,7 @@ pub struct DepthToCloudConfig {
     /// hardly do (see `periphery_radius_m`). Measured on the 96 simulated
     /// recordings of `simulate-dataset` (camera ATE median / mean, mm): a 50
     /// mm ball 0.157 / 0.176, 70 mm 0.116 / 0.134, 90 mm 0.106 / 0.120, all
-    /// at 1 mm voxels; 110 mm with the default voxels 0.106 / 0.116.
+    /// at 1 mm voxels; 110 mm with the default voxels 0.104 / 0.117.
     pub target_crop_radius_m: f64,
     /// Side of the central window that locates the scan target, as a fraction
     /// of the image's width and height. Default 0.2.
@@ -73,7 +73,9 @@ pub struct DepthToCloudConfig {
     /// voxels, the rest of the head coarser, where it still adds independent
     /// noise patches at a third of the points.
     pub periphery_radius_m: f64,
-    /// Voxel edge beyond `periphery_radius_m`, metres. Default 2.5 mm.
+    /// Voxel edge beyond `periphery_radius_m`, metres. Default 2.5 mm. The
+    /// normals there are fitted over `normal.radius_m` widened by this over
+    /// `voxel_size_m` (5 mm with the defaults), to as many neighbours.
     pub periphery_voxel_size_m: f64,
     /// Neighbourhood of the normal fit (after downsampling).
     pub normal: NormalConfig,
@@ -234,10 +236,19 @@ pub fn depth_to_cloud(
             "depth map after range, validity, flying-pixel and region filtering",
         ));
     }
+    // Each part gets its normals from its own points, the periphery's over
+    // a neighbourhood widened with its voxels (the same neighbour count).
+    let widen = if config.voxel_size_m > 0.0 {
+        config.periphery_voxel_size_m / config.voxel_size_m
+    } else {
+        2.0 * config.periphery_voxel_size_m / config.normal.radius_m
+    }
+    .max(1.0);
     let mut cloud: Option<PointCloud> = None;
-    for ((points, colors), voxel_m) in parts
+    for (((points, colors), voxel_m), radius_scale) in parts
         .into_iter()
         .zip([config.voxel_size_m, config.periphery_voxel_size_m])
+        .zip([1.0, widen])
     {
         if points.is_empty() {
             continue;
@@ -249,10 +260,20 @@ pub fn depth_to_cloud(
         if voxel_m > 0.0 {
             part = voxel_downsample(&part, voxel_m)?;
         }
+        let normal = NormalConfig {
+            radius_m: config.normal.radius_m * radius_scale,
+            ..config.normal
+        };
+        let mut normals = estimate_normals_indexed(&part, &normal);
+        orient_normals_towards(&part.points, &mut normals, &Vec3::zeros());
+        part.normals = Some(normals);
         cloud = Some(match cloud {
             None => part,
             Some(mut core) => {
                 core.points.extend(part.points);
+                if let (Some(c), Some(p)) = (&mut core.normals, part.normals) {
+                    c.extend(p);
+                }
                 if let (Some(c), Some(p)) = (&mut core.colors, part.colors) {
                     c.extend(p);
                 }
@@ -260,13 +281,7 @@ pub fn depth_to_cloud(
             }
         });
     }
-    let Some(mut cloud) = cloud else {
-        return Err(RegisterError::Empty("depth map after downsampling"));
-    };
-    let mut normals = estimate_normals_indexed(&cloud, &config.normal);
-    orient_normals_towards(&cloud.points, &mut normals, &Vec3::zeros());
-    cloud.normals = Some(normals);
-    Ok(cloud)
+    cloud.ok_or(RegisterError::Empty("depth map after downsampling"))
 }
 
 /// The scan target in the camera frame: the point on the optical axis at the
@@ -501,10 +516,17 @@ mod tests {
 
     #[test]
     fn the_periphery_is_downsampled_coarser_and_the_core_is_untouched() {
-        // A wall 0.2 m away seen at 1 mm per pixel: 1 mm voxels within 20 mm
-        // of the target, 3 mm beyond it up to the 50 mm crop.
+        // A plane tilted by 26.6 degrees (z = 0.2 + x / 2) about 0.2 m away,
+        // about 1 mm per pixel: 1 mm voxels within 20 mm of the target, 3 mm
+        // beyond it up to the 50 mm crop.
         let cam = PinholeCamera::new(200.0, 200.0, 60.0, 60.0, 120, 120).unwrap();
-        let depth = vec![0.2f32; 120 * 120];
+        let depth: Vec<f32> = (0..120 * 120)
+            .map(|i| {
+                let u = (i % 120) as f64 + 0.5;
+                (0.2 / (1.0 - 0.5 * (u - 60.0) / 200.0)) as f32
+            })
+            .collect();
+        let true_normal = Vec3::new(0.5, 0.0, -1.0).normalize();
         let fine = DepthToCloudConfig {
             voxel_size_m: 0.001,
             target_crop_radius_m: 0.05,
@@ -534,12 +556,21 @@ mod tests {
             v
         };
         assert_eq!(core(&a), core(&b));
-        // The ring from 22 mm to 50 mm holds about (1/3)² as many points.
+        // The ring from 22 mm to 50 mm holds about (1/3)² as many points
+        // (more on the tilted plane: a 3 mm voxel spans several 1 mm ones).
         let ring = |c: &PointCloud| near(c, 0.05) - near(c, 0.022);
         let ratio = ring(&b) as f64 / ring(&a) as f64;
-        assert!((0.08..0.14).contains(&ratio), "ring ratio {ratio}");
+        assert!((0.07..0.25).contains(&ratio), "ring ratio {ratio}");
         assert!(b.points.iter().all(|p| (p - target).norm() <= 0.05 + 1e-3));
-        assert_eq!(b.normals.as_ref().map(Vec::len), Some(b.len()));
+        // The ring's normals are fitted over a neighbourhood as wide in
+        // voxels as the core's: every one is the plane's.
+        let normals = b.normals.as_ref().unwrap();
+        assert_eq!(normals.len(), b.len());
+        let worst = normals
+            .iter()
+            .map(|n| n.dot(&true_normal).clamp(-1.0, 1.0).acos().to_degrees())
+            .fold(0.0, f64::max);
+        assert!(worst < 2.0, "a normal {worst} degrees off the plane's");
         // A bad periphery voxel is an error when the periphery is on.
         let bad = DepthToCloudConfig {
             periphery_voxel_size_m: 0.0,

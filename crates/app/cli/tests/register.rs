@@ -82,17 +82,34 @@ fn register_follows_the_config_file() {
         "simulate", "--out", rec_s, "--frames", "30", "--width", "320", "--height", "240",
         "--seed", "5",
     ]);
+    // Uniform voxels (no coarser periphery), so that point counts compare.
+    let plain = dir.path().join("plain.toml");
+    std::fs::write(&plain, "[trajectory.cloud]\nperiphery_radius_m = 0.0\n").unwrap();
     let cfg = dir.path().join("coarse.toml");
-    std::fs::write(&cfg, "[trajectory.cloud]\nvoxel_size_m = 0.002\n").unwrap();
+    std::fs::write(
+        &cfg,
+        "[trajectory.cloud]\nvoxel_size_m = 0.002\nperiphery_radius_m = 0.0\n",
+    )
+    .unwrap();
     let cfg_s = cfg.to_str().unwrap();
     let default = register_json(rec_s, &[]);
+    let uniform = register_json(rec_s, &["--config", plain.to_str().unwrap()]);
     let coarse = register_json(rec_s, &["--config", cfg_s]);
-    let overridden = register_json(rec_s, &["--config", cfg_s, "--voxel-mm", "1"]);
-    eprintln!("default {default:?}, 2 mm config {coarse:?}, overridden {overridden:?}");
-    // Twice the voxel: about a quarter of the points on a surface.
-    assert!(coarse.0 * 2 < default.0, "{} vs {}", coarse.0, default.0);
-    assert_eq!(overridden.0, default.0);
-    for (_, rot_deg, trans_mm) in [default, coarse, overridden] {
+    let overridden = register_json(rec_s, &["--config", cfg_s, "--voxel-mm", "1.5"]);
+    eprintln!(
+        "default {default:?}, uniform 1.5 mm {uniform:?}, 2 mm config {coarse:?}, overridden {overridden:?}"
+    );
+    // 2 mm voxels instead of 1.5: about (1.5 / 2)² = 0.56 of the points.
+    assert!(
+        coarse.0 * 3 < uniform.0 * 2,
+        "{} vs {}",
+        coarse.0,
+        uniform.0
+    );
+    assert_eq!(overridden.0, uniform.0);
+    // The default's coarser periphery holds fewer points than uniform voxels.
+    assert!(default.0 < uniform.0, "{} vs {}", default.0, uniform.0);
+    for (_, rot_deg, trans_mm) in [default, uniform, coarse, overridden] {
         assert!(
             rot_deg < 1.0 && trans_mm < 2.0,
             "{rot_deg} deg {trans_mm} mm"

@@ -43,8 +43,8 @@ pub struct RegisterArgs {
     /// Start the ICP methods from FPFH + RANSAC instead of the identity.
     #[arg(long)]
     pub global_init: bool,
-    /// Voxel size of the clouds, millimetres (default 1, or the config's);
-    /// the registration's lengths scale with it.
+    /// Voxel size of the clouds, millimetres (default 1.5, or the config's);
+    /// the periphery's voxel and the registration's lengths scale with it.
     #[arg(long)]
     pub voxel_mm: Option<f64>,
     /// RANSAC seed (default 0, or the config's).
@@ -179,6 +179,7 @@ fn configs(args: &RegisterArgs) -> anyhow::Result<(DepthToCloudConfig, Registrat
     // The lengths are tuned for the cloud's voxel; scale them with the new one.
     let s = voxel_m / cloud.voxel_size_m;
     cloud.voxel_size_m = voxel_m;
+    cloud.periphery_voxel_size_m *= s;
     config.fpfh.radius_m *= s;
     config.normal.radius_m *= s;
     config.ransac.max_correspondence_distance_m *= s;
