@@ -63,8 +63,9 @@ pub struct DepthToCloudConfig {
     /// of the image's width and height. Default 0.2.
     pub target_window_fraction: f64,
     /// Voxel edge for downsampling, metres; 0 keeps every pixel. Default
-    /// 1.5 mm: at 70 mm, 1.5 mm voxels cost 0.004 mm of ATE median against
-    /// 1 mm ones (0.120 / 0.140 mm) for half the trajectory's time.
+    /// 1.5 mm: in a 70 mm ball, 1.5 mm voxels cost 0.004 mm of ATE median
+    /// against 1 mm ones (median / mean 0.120 / 0.140 mm) for about two
+    /// thirds of the trajectory's time.
     pub voxel_size_m: f64,
     /// Beyond this distance from the scan target the cloud is downsampled
     /// with `periphery_voxel_size_m` instead of `voxel_size_m`, metres; 0
@@ -237,7 +238,8 @@ pub fn depth_to_cloud(
         ));
     }
     // Each part gets its normals from its own points, the periphery's over
-    // a neighbourhood widened with its voxels (the same neighbour count).
+    // a neighbourhood widened with its voxels (the same neighbour count;
+    // without core downsampling, to two periphery voxels at least).
     let widen = if config.voxel_size_m > 0.0 {
         config.periphery_voxel_size_m / config.voxel_size_m
     } else {
