@@ -23,7 +23,9 @@
 //!    faceplate level, and the skin below it connected to the canal (along
 //!    the mesh or across gaps under 0.8 mm, so a model in pieces has the
 //!    bowl a connected one has) is the bowl, whose centroid at faceplate
-//!    level is the concha centre.
+//!    level is the concha centre;
+//! 5. the entrance is moved along the axis to the aperture plane, where the
+//!    wall leaves the canal's cylinder ([`crate::aperture`]).
 //!
 //! This follows the "align to a canal-axis frame, keep the concha and the canal
 //! to the first bend, trim with an aperture plane" recipe of earmould design
@@ -31,6 +33,7 @@
 
 use f2e_geom::{KdTree, NearestNeighbors, TriangleMesh, Vec3};
 
+use crate::aperture::at_aperture;
 use crate::error::EarplugError;
 
 /// A rough placement of the ear, e.g. from the capture set-up.
@@ -389,7 +392,7 @@ pub fn detect_anatomy(
             result = Ok(anatomy);
         }
         match result {
-            Ok(anatomy) if !anatomy.concha_too_deep() => return Ok(anatomy),
+            Ok(anatomy) if !anatomy.concha_too_deep() => return Ok(at_aperture(&points, &anatomy)),
             Ok(anatomy) => {
                 too_deep.get_or_insert((anatomy, anatomy.concha_depth_m));
             }
@@ -403,7 +406,7 @@ pub fn detect_anatomy(
             face_mm = face_h * 1e3,
             "every canal track puts the concha rim deeper than a concha is: the canal entrance may lie deep in the canal"
         );
-        return Ok(anatomy);
+        return Ok(at_aperture(&points, &anatomy));
     }
     Err(concha_error.unwrap_or_else(|| {
         EarplugError::AnatomyNotFound("no canal-like track near the ear centre".into())

@@ -8,6 +8,7 @@
 //! | module | what it holds |
 //! | --- | --- |
 //! | [`anatomy`] | [`detect_anatomy`]: canal entrance and axis, concha bowl, faceplate level of an ear model; [`canal_candidates`]: every track of its canal search |
+//! | [`aperture`] | [`aperture::at_aperture`]: the canal entrance moved along the axis to where the wall leaves the canal's cylinder |
 //! | [`circle_fit`] | [`circle_fit::fit_circle`]: least-squares circle of a canal cross-section seen on one side |
 //! | [`earplug`] | [`build_earplug`] with [`EarplugConfig`] / [`EarplugResult`]: the plug solid (fit allowance, tapered canal tip, vent, pull tab) |
 //! | [`mould`] | [`build_mould`] with [`MouldConfig`] / [`MouldResult`]: a two-part casting mould with keys, sprue and vents |
@@ -27,6 +28,7 @@
 #![deny(missing_docs)]
 
 pub mod anatomy;
+pub mod aperture;
 pub mod bvh;
 mod cell_distance;
 pub mod circle_fit;
