@@ -27,15 +27,16 @@ use nalgebra::{Matrix3, Vector3};
 use crate::anatomy::{EarAnatomy, orthonormal_pair};
 
 /// The ring of skin searched for the wall's departure from the tube starts
-/// at this factor times the canal radius. On the reconstructed simulated
-/// ears (96 of session 21 and 96 of session 22 with the same recordings)
-/// and the 144 true-surface placements of `anatomy_robustness`, the
-/// aperture's median error along the true axis was +0.53, -0.42 and -1.92
+/// at this factor times the canal radius. On session 22's 96 reconstructed
+/// simulated ears (`anatomy_batch --detect` of `f2e_pipeline`), the
+/// entrance's median error along the true axis was +0.53, -0.42 and -1.92
 /// mm for 1.1, 1.15 and 1.3 (negative: outward), its 10th-90th percentile
-/// spread 2.9, 2.2 and 2.1 mm.
+/// spread 2.9, 2.2 and 2.1 mm; with 1.15, 88 of 96 within 3 mm and 20
+/// degrees (session 21's models 95, the 144 true-surface placements of
+/// `anatomy_robustness` 138).
 pub const APERTURE_RING_RATIO: f64 = 1.15;
-/// ... and is this wide, m (the deepest skin of a sector lies at the ring's
-/// inner edge, unless the sector is open to the concha).
+/// ... and is this wide, m (1.5 and 2.5 mm gave the same entrances: the
+/// deepest skin of a sector lies at the ring's inner edge, on the wall).
 pub const APERTURE_RING_WIDTH_M: f64 = 2e-3;
 /// Azimuth sectors around the axis, each giving one mark.
 pub const APERTURE_SECTORS: usize = 16;
