@@ -27,7 +27,17 @@ pub struct FusionConfig {
     pub min_overlap: f64,
     /// Effective noise of one point-to-plane residual, m; the registration
     /// information `Σ JᵀJ` is divided by its square. Larger than the depth noise
-    /// because neighbouring residuals are correlated.
+    /// because neighbouring residuals are correlated. Default 2 mm (3 mm
+    /// until session 23): with the trajectory's default clouds, on the 96
+    /// simulated recordings the camera ATE median went 0.104 -> 0.094 mm on
+    /// robot scans (mean 0.111 -> 0.106, better on 33 of 48) and 0.105 ->
+    /// 0.100 mm free-hand (36 of 48), on 24 held-out ones the robot mean
+    /// 0.098 -> 0.092 mm, the free-hand one unchanged; 1.5 mm
+    /// was as good, 1 and 4 mm worse. On one subject's sensor variants it
+    /// is neutral (worse by 5-9 % on some: 30 Hz, a farther sweep, dropped
+    /// frames), better where the IMU's axes misread (robot scans of three
+    /// subjects 0.28 -> 0.13, 0.32 -> 0.29, 0.17 -> 0.12 mm):
+    /// `bench/fusion/RESULTS.md`.
     pub registration_point_sigma_m: f64,
     /// Cauchy scale of registration edges, in sigmas of the whitened residual.
     pub registration_kernel_sigmas: f64,
@@ -150,7 +160,7 @@ impl Default for FusionConfig {
             group_size: 5,
             group_link_frames: 2,
             min_overlap: 0.3,
-            registration_point_sigma_m: 3e-3,
+            registration_point_sigma_m: 2e-3,
             registration_kernel_sigmas: 3.0,
             outlier_chi2_ratio: 30.0,
             loop_closures: true,
