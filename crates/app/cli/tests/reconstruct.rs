@@ -51,7 +51,8 @@ fn robot_scan_with_card_reconstructs_close_to_the_truth() {
     let summary = json(&out.join("summary.json"));
     let eval = &summary["eval"];
     let ate = eval["trajectory"]["ate_m"]["rmse"].as_f64().unwrap();
-    // Measured 0.26 mm ATE, 0.22 mm Chamfer, 92.9 % at 0.5 mm.
+    // Measured 0.26 mm ATE, 0.22 mm Chamfer, 92.9 % at 0.5 mm when these
+    // bounds were set; 0.124 mm and 0.147 mm in session 23.
     assert!(ate < 0.5e-3, "ATE {ate} m");
     let chamfer = surface_metric(eval, "chamfer_m");
     assert!(chamfer < 0.3e-3, "Chamfer {chamfer} m");
@@ -75,8 +76,9 @@ fn robot_scan_with_card_reconstructs_close_to_the_truth() {
     // On these 40 frames the canal track is 7-8 mm of a partly seen tube and
     // its axis is fragile: 13.6 degrees with session 21's trajectory, 26.1
     // with session 22's (ATE 0.116 -> 0.114 mm, the same canal entered 0.6
-    // and 1.5 mm from the true entrance), so the axis is held to the
-    // batch's "not far off" (30 degrees), the entrance to 3 mm.
+    // and 1.5 mm from the true entrance), 20.1 with session 23's (entrance
+    // at the aperture plane 0.97 mm off, ATE 0.124 mm), so the axis is held
+    // to the batch's "not far off" (30 degrees), the entrance to 3 mm.
     let anatomy = &eval["anatomy"];
     eprintln!("anatomy {anatomy}");
     let entrance = anatomy["entrance_error_m"].as_f64().unwrap();
