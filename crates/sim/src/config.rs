@@ -217,6 +217,9 @@ pub struct DepthNoiseConfig {
     /// iOS depth filtering (`[noise.filter]`), off by default as in Apple's
     /// streaming sample.
     pub filter: DepthFilterConfig,
+    /// Hair above and behind the ear (`[noise.hair]`, UNVERIFIED), off by
+    /// default.
+    pub hair: crate::hair::HairConfig,
 }
 
 /// What iOS does to TrueDepth depth when `AVCaptureDepthDataOutput
@@ -287,6 +290,7 @@ impl Default for DepthNoiseConfig {
             scale_drift_per_sequence: 0.0,
             rgb_noise_levels: 2.0,
             filter: DepthFilterConfig::default(),
+            hair: crate::hair::HairConfig::default(),
         }
     }
 }

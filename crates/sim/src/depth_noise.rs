@@ -124,6 +124,15 @@ pub fn sense_depth(
             ]
         })
         .collect();
+    // Hair's own draws (dropout, noise), only when it is on: recordings
+    // without hair keep their random stream.
+    let hair_draws: Vec<[f32; 2]> = if cfg.hair.enabled {
+        (0..w * h)
+            .map(|_| [rng.random::<f32>(), rng.sample::<f32, _>(StandardNormal)])
+            .collect()
+    } else {
+        Vec::new()
+    };
     let mut out = vec![f32::NAN; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(r, row_out)| {
         for (c, px) in row_out.iter_mut().enumerate() {
@@ -158,6 +167,16 @@ pub fn sense_depth(
                 }
             }
             let mut z_meas = z;
+            if let Some(&[u_hair, n_hair]) = hair_draws.get(i)
+                && let Some(standoff) = cfg.hair.standoff_at(&scene.world_to_ear(&hit.p_in_world))
+            {
+                if f64::from(u_hair) < cfg.hair.dropout_probability {
+                    continue;
+                }
+                // The hair's outer surface, along the ray, and its scatter.
+                z_meas -= standoff / hit.cos_incidence.max(0.3);
+                z_meas += cfg.hair.noise_m * f64::from(n_hair);
+            }
             if is_edge {
                 if u_edge < cfg.edge_dropout_probability {
                     continue;

@@ -17,6 +17,7 @@
 //! | [`bvh`] | the ray-casting hierarchy |
 //! | [`raycast`] | one ray per pixel |
 //! | [`depth_noise`] | the TrueDepth error model (correlated noise, dropouts, shadows, quantisation) |
+//! | [`hair`] | [`hair::HairConfig`]: hair over the scalp (dropouts, returns off the scalp), UNVERIFIED, off by default |
 //! | [`color_render`] | shading, skin texture and card pattern |
 //! | [`trajectory`] | camera paths: the robot sweep and the free-hand arc |
 //! | [`ned_kinematics`] | the simulator's own Ned FK and planning IK |
@@ -35,6 +36,7 @@ pub mod depth_filter;
 pub mod depth_noise;
 pub mod ear_shape;
 pub mod error;
+pub mod hair;
 pub mod head_mesh;
 pub mod head_motion;
 pub mod imu_sim;

@@ -128,6 +128,7 @@ fn validate(cfg: &SimConfig) -> Result<(), SimError> {
              hold_frames <= 100",
         );
     }
+    cfg.noise.hair.validate().map_err(SimError::InvalidConfig)?;
     let h = &cfg.head;
     if !(in_range(h.rotation_rms_deg, 10.0)
         && in_range(h.translation_rms_m, 0.02)
