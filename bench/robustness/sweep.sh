@@ -12,14 +12,16 @@
 # IMU whose axes misread by 0.3-1 % (`imuscale`) or that loses 10 % of its
 # samples (`imudrop`), a head that moves during the scan (`headrest`: 0.1
 # degree and 0.2 mm RMS, as on a chin rest; `headfree`: 0.5 degree and 1 mm,
-# as in a free-hand self-scan; both guesses). One row per variant and capture:
+# as in a free-hand self-scan; both guesses), hair above and behind the ear
+# (`hair`: half its pixels lost, the rest 6 mm off the scalp with 2 mm of
+# scatter; a guess). One row per variant and capture:
 # ATE (mm), ear Chamfer (mm), completeness at 0.5 mm, IMU-offset error (ms),
 # plug checks and volume, the plug's canal entrance and axis against the
 # true canal's, seconds. Recordings are cached in bench/robustness/.data.
 #
 #   bench/robustness/sweep.sh [SEED] [VARIANTS...]
 #
-# Variants: default jitter drop jitterdrop hz30 res320 noise2x drift fx520 far arc160 lens lensraw filtered filterspace filtertime imuscale imudrop headrest headfree
+# Variants: default jitter drop jitterdrop hz30 res320 noise2x drift fx520 far arc160 lens lensraw filtered filterspace filtertime imuscale imudrop headrest headfree hair
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
@@ -57,6 +59,7 @@ sim_toml() {
     imudrop) printf 'sample_drop_probability = 0.1\n' ;;
     headrest) printf '[head]\nrotation_rms_deg = 0.1\ntranslation_rms_m = 0.0002\n' ;;
     headfree) printf '[head]\nrotation_rms_deg = 0.5\ntranslation_rms_m = 0.001\n' ;;
+    hair) printf '[noise.hair]\nenabled = true\n' ;;
     *) echo "unknown variant $1" >&2; exit 2 ;;
   esac
 }

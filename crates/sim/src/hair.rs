@@ -1,10 +1,12 @@
 //! Hair over the scalp above and behind the ear, as a depth camera sees it.
 //!
 //! **UNVERIFIED model**, off by default: nobody has measured TrueDepth on
-//! hair for this project. What is known qualitatively: structured light
-//! returns few, noisy points from hair (dark, fine, partly transparent
-//! strands scatter the dot pattern), and what it returns lies in front of
-//! the scalp by the hair's thickness. So, in a region bounded by a hairline
+//! hair for this project. What is known: hair is one of the
+//! low-reflectivity materials TrueDepth leaves holes in (WWDC18, in
+//! `domain-facts.md` §1); what it does return lies in front of the scalp by
+//! the hair's thickness, and fine, partly transparent strands scatter the
+//! dot pattern (the thickness, the scatter and the dropout rate here are
+//! guesses). So, in a region bounded by a hairline
 //! (above the top of the pinna, behind its back, in the ear frame: x
 //! forward, y up, z out of the head), a pixel drops out with
 //! [`HairConfig::dropout_probability`]; otherwise its depth is the hair's

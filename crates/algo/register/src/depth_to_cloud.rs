@@ -12,7 +12,7 @@
 
 use crate::error::RegisterError;
 use f2e_geom::{
-    NormalConfig, PinholeCamera, PointCloud, Vec3, estimate_normals_indexed,
+    NormalConfig, PinholeCamera, PointCloud, Vec3, estimate_normals_and_variation_indexed,
     orient_normals_towards, voxel_downsample,
 };
 
@@ -80,6 +80,23 @@ pub struct DepthToCloudConfig {
     pub periphery_voxel_size_m: f64,
     /// Neighbourhood of the normal fit (after downsampling).
     pub normal: NormalConfig,
+    /// Points whose normal neighbourhood's surface variation (`λ0 / (λ0 +
+    /// λ1 + λ2)`, 0 on a plane, 1/3 for isotropic scatter) exceeds this are
+    /// dropped (points with too few neighbours for a fit are kept): rough
+    /// returns that are no surface, above all hair, which covers much of a
+    /// 110 mm ball around the ear. 1 keeps every point. Default 0.04: it
+    /// takes 1.2 % of the points of a simulated frame's cloud without hair
+    /// (the skin and the ear's folds with TrueDepth's noise lie below it),
+    /// 48 % of one with hair (frame 30 of rob31's robot and rob1's free-hand
+    /// scans). With the simulator's hair layer (`[noise.hair]`,
+    /// UNVERIFIED: half the hair pixels lost, the rest 6 mm off the scalp
+    /// with 2 mm of scatter), on robot and free-hand scans of three subjects
+    /// the camera ATE was 8.6 times (geometric mean; up to 12) what it is
+    /// without hair, and 1.8 times (up to 3.4) with this filter; without
+    /// hair the filter changes it by 1.02 times (0.96-1.11). Thresholds 0.1
+    /// and 0.02 gave 4.2 and 1.6 times with hair, 1.00 and 1.10 without
+    /// (`bench/robustness/RESULTS.md`, session 23).
+    pub max_surface_variation: f64,
 }
 
 impl Default for DepthToCloudConfig {
@@ -95,6 +112,7 @@ impl Default for DepthToCloudConfig {
             periphery_radius_m: 0.07,
             periphery_voxel_size_m: 0.0025,
             normal: NormalConfig::default(),
+            max_surface_variation: 0.04,
         }
     }
 }
@@ -130,6 +148,12 @@ impl DepthToCloudConfig {
         }
         if !(self.voxel_size_m >= 0.0 && self.voxel_size_m.is_finite()) {
             return bad(format!("voxel_size_m {} must be >= 0", self.voxel_size_m));
+        }
+        if !(self.max_surface_variation >= 0.0 && self.max_surface_variation <= 1.0) {
+            return Err(RegisterError::InvalidConfig(format!(
+                "max_surface_variation {} must be in [0, 1]",
+                self.max_surface_variation
+            )));
         }
         if !(self.periphery_radius_m >= 0.0 && self.periphery_radius_m.is_finite()) {
             return bad(format!(
@@ -266,7 +290,17 @@ pub fn depth_to_cloud(
             radius_m: config.normal.radius_m * radius_scale,
             ..config.normal
         };
-        let mut normals = estimate_normals_indexed(&part, &normal);
+        let fitted = estimate_normals_and_variation_indexed(&part, &normal);
+        // A point without enough neighbours for a fit (NaN) is not judged.
+        let rough = |f: &(Vec3, f64)| f.1 > config.max_surface_variation;
+        if fitted.iter().any(rough) {
+            part = part.filter_indices(|i| !rough(&fitted[i]));
+        }
+        let mut normals: Vec<Vec3> = fitted
+            .into_iter()
+            .filter(|f| !rough(f))
+            .map(|f| f.0)
+            .collect();
         orient_normals_towards(&part.points, &mut normals, &Vec3::zeros());
         part.normals = Some(normals);
         cloud = Some(match cloud {
@@ -577,6 +611,56 @@ mod tests {
         let bad = DepthToCloudConfig {
             periphery_voxel_size_m: 0.0,
             ..mixed
+        };
+        assert!(depth_to_cloud(&depth, 120, 120, &cam, None, &bad).is_err());
+    }
+
+    #[test]
+    fn rough_returns_are_dropped_and_smooth_skin_is_kept() {
+        // A plane 0.2 m away whose right half scatters by +-3 mm (hair), the
+        // left half by +-0.2 mm (skin noise): 1 mm per pixel.
+        let cam = PinholeCamera::new(200.0, 200.0, 60.0, 60.0, 120, 120).unwrap();
+        let mut state = 12345u64;
+        let mut uniform = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let depth: Vec<f32> = (0..120 * 120)
+            .map(|i| {
+                let rough = i % 120 >= 60;
+                (0.2 + uniform() * if rough { 6e-3 } else { 0.4e-3 }) as f32
+            })
+            .collect();
+        let all = DepthToCloudConfig {
+            voxel_size_m: 0.0015,
+            target_crop_radius_m: 0.0,
+            periphery_radius_m: 0.0,
+            flying_pixel_max_jump_ratio: 0.0,
+            max_surface_variation: 1.0,
+            ..Default::default()
+        };
+        let filtered = DepthToCloudConfig {
+            max_surface_variation: DepthToCloudConfig::default().max_surface_variation,
+            ..all.clone()
+        };
+        let a = depth_to_cloud(&depth, 120, 120, &cam, None, &all).unwrap();
+        let b = depth_to_cloud(&depth, 120, 120, &cam, None, &filtered).unwrap();
+        let side = |c: &PointCloud, right: bool| {
+            c.points
+                .iter()
+                .filter(|p| (p.x > 0.002) == right && p.x.abs() > 0.002)
+                .count()
+        };
+        // The smooth half stays (bar its border with the rough one), the
+        // rough half goes.
+        assert!(side(&b, false) as f64 > 0.95 * side(&a, false) as f64);
+        assert!((side(&b, true) as f64) < 0.2 * side(&a, true) as f64);
+        assert_eq!(b.normals.as_ref().map(Vec::len), Some(b.len()));
+        let bad = DepthToCloudConfig {
+            max_surface_variation: f64::NAN,
+            ..all
         };
         assert!(depth_to_cloud(&depth, 120, 120, &cam, None, &bad).is_err());
     }

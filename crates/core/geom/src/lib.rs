@@ -49,7 +49,8 @@ pub use nn::{
     cmp_neighbors,
 };
 pub use normals::{
-    NormalConfig, estimate_normals, estimate_normals_indexed, orient_normals_towards,
+    NormalConfig, estimate_normals, estimate_normals_and_variation,
+    estimate_normals_and_variation_indexed, estimate_normals_indexed, orient_normals_towards,
 };
 pub use point_cloud::PointCloud;
 pub use rectify::RectifyMap;

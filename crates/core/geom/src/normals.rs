@@ -107,6 +107,21 @@ pub fn estimate_normals(
     index: &impl NearestNeighbors,
     config: &NormalConfig,
 ) -> Vec<Vec3> {
+    estimate_normals_and_variation(cloud, index, config)
+        .into_iter()
+        .map(|(n, _)| n)
+        .collect()
+}
+
+/// [`estimate_normals`], and each neighbourhood's surface variation
+/// `λ0 / (λ0 + λ1 + λ2)` (PCL's "curvature": 0 on a plane, 1/3 for
+/// isotropic scatter; NaN where there are fewer than three neighbours and
+/// the normal is the `+z` fallback).
+pub fn estimate_normals_and_variation(
+    cloud: &PointCloud,
+    index: &impl NearestNeighbors,
+    config: &NormalConfig,
+) -> Vec<(Vec3, f64)> {
     cloud
         .points
         .par_iter()
@@ -114,7 +129,7 @@ pub fn estimate_normals(
             // The sums need the set, not the order.
             index.knn_within_unsorted(p, config.max_neighbors, config.radius_m, nbrs);
             if nbrs.len() < 3 {
-                return Vec3::z();
+                return (Vec3::z(), f64::NAN);
             }
             let n = nbrs.len() as f64;
             let mean = nbrs.iter().map(|nb| cloud.points[nb.index]).sum::<Vec3>() / n;
@@ -123,7 +138,7 @@ pub fn estimate_normals(
                 let d = cloud.points[nb.index] - mean;
                 cov += d * d.transpose();
             }
-            smallest_eigenvector(&(cov / n)).0
+            smallest_eigenvector(&(cov / n))
         })
         .collect()
 }
@@ -134,9 +149,21 @@ pub fn estimate_normals(
 /// the same neighbourhoods, so the normals agree to rounding (the sums run
 /// in each index's own order).
 pub fn estimate_normals_indexed(cloud: &PointCloud, config: &NormalConfig) -> Vec<Vec3> {
+    estimate_normals_and_variation_indexed(cloud, config)
+        .into_iter()
+        .map(|(n, _)| n)
+        .collect()
+}
+
+/// [`estimate_normals_and_variation`] on the index
+/// [`estimate_normals_indexed`] picks.
+pub fn estimate_normals_and_variation_indexed(
+    cloud: &PointCloud,
+    config: &NormalConfig,
+) -> Vec<(Vec3, f64)> {
     match DenseGrid::new(&cloud.points, config.radius_m) {
-        Some(grid) => estimate_normals(cloud, &grid, config),
-        None => estimate_normals(cloud, &KdTree::new(&cloud.points), config),
+        Some(grid) => estimate_normals_and_variation(cloud, &grid, config),
+        None => estimate_normals_and_variation(cloud, &KdTree::new(&cloud.points), config),
     }
 }
 
