@@ -82,21 +82,32 @@ pub struct DepthToCloudConfig {
     pub normal: NormalConfig,
     /// Points whose normal neighbourhood's surface variation (`λ0 / (λ0 +
     /// λ1 + λ2)`, 0 on a plane, 1/3 for isotropic scatter) exceeds this are
-    /// dropped (points with too few neighbours for a fit are kept): rough
-    /// returns that are no surface, above all hair, which covers much of a
-    /// 110 mm ball around the ear. 1 keeps every point. Default 0.04: it
-    /// takes 1.2 % of the points of a simulated frame's cloud without hair
-    /// (the skin and the ear's folds with TrueDepth's noise lie below it),
-    /// 48 % of one with hair (frame 30 of rob31's robot and rob1's free-hand
-    /// scans). With the simulator's hair layer (`[noise.hair]`,
-    /// UNVERIFIED: half the hair pixels lost, the rest 6 mm off the scalp
-    /// with 2 mm of scatter), on robot and free-hand scans of three subjects
-    /// the camera ATE was 8.6 times (geometric mean; up to 12) what it is
-    /// without hair, and 1.8 times (up to 3.4) with this filter; without
-    /// hair the filter changes it by 1.02 times (0.96-1.11). Thresholds 0.1
-    /// and 0.02 gave 4.2 and 1.6 times with hair, 1.00 and 1.10 without
-    /// (`bench/robustness/RESULTS.md`, session 23).
+    /// dropped, beyond `smooth_radius_m` of the scan target only (the
+    /// ear's folds, which global registration's features describe, stay;
+    /// so do points with too few neighbours for a fit): rough returns that
+    /// are no surface, above all hair, which covers much of a 110 mm ball
+    /// around the ear. 1 keeps every point. Applied to the whole cloud, the
+    /// filter made FPFH + RANSAC fail on 3 of 4 seeds of a pair it
+    /// registers on every seed without it (`cli/tests/register.rs`, its
+    /// lengths scaled by 0.75). Default 0.04: on the whole cloud it took
+    /// 1.2 % of the points of a simulated frame's cloud without hair (the
+    /// skin with TrueDepth's noise lies below it), 48 % of one with hair
+    /// (frame 30 of rob31's robot and rob1's free-hand scans). With the
+    /// simulator's hair layer (`[noise.hair]`, UNVERIFIED: half the hair
+    /// pixels lost, the rest 6 mm off the scalp with 2 mm of scatter), on
+    /// robot and free-hand scans of three subjects the camera ATE was 8.6
+    /// times (geometric mean; up to 12) what it is without hair, 2.0 times
+    /// (up to 3.5) with this filter; without hair the filter changes it by
+    /// 1.01 times (0.99-1.03). On the whole cloud, thresholds 0.1, 0.04 and
+    /// 0.02 gave 4.2, 1.8 and 1.6 times with hair, 1.00, 1.02 and 1.10
+    /// without (`bench/robustness/RESULTS.md`, session 23).
     pub max_surface_variation: f64,
+    /// Within this distance of the scan target no point is dropped as
+    /// rough, metres (the ear: an adult pinna is 50-75 mm long). Default 40
+    /// mm. Judging only beyond 70 mm (the periphery) left rob31's hairy
+    /// robot scan at ATE 0.389 mm (0.216 with 40 mm, 0.796 without the
+    /// filter).
+    pub smooth_radius_m: f64,
 }
 
 impl Default for DepthToCloudConfig {
@@ -113,6 +124,7 @@ impl Default for DepthToCloudConfig {
             periphery_voxel_size_m: 0.0025,
             normal: NormalConfig::default(),
             max_surface_variation: 0.04,
+            smooth_radius_m: 0.04,
         }
     }
 }
@@ -148,6 +160,12 @@ impl DepthToCloudConfig {
         }
         if !(self.voxel_size_m >= 0.0 && self.voxel_size_m.is_finite()) {
             return bad(format!("voxel_size_m {} must be >= 0", self.voxel_size_m));
+        }
+        if !(self.smooth_radius_m >= 0.0 && self.smooth_radius_m.is_finite()) {
+            return Err(RegisterError::InvalidConfig(format!(
+                "smooth_radius_m {} must be >= 0",
+                self.smooth_radius_m
+            )));
         }
         if !(self.max_surface_variation >= 0.0 && self.max_surface_variation <= 1.0) {
             return Err(RegisterError::InvalidConfig(format!(
@@ -271,6 +289,11 @@ pub fn depth_to_cloud(
     }
     .max(1.0);
     let mut cloud: Option<PointCloud> = None;
+    // Rough points are judged beyond `smooth_radius_m` of the scan target
+    // only: the ear's own folds are what global registration's features
+    // describe.
+    let judged =
+        |p: &Vec3| target.is_none_or(|t| (p - t).norm_squared() > config.smooth_radius_m.powi(2));
     for (((points, colors), voxel_m), radius_scale) in parts
         .into_iter()
         .zip([config.voxel_size_m, config.periphery_voxel_size_m])
@@ -292,14 +315,19 @@ pub fn depth_to_cloud(
         };
         let fitted = estimate_normals_and_variation_indexed(&part, &normal);
         // A point without enough neighbours for a fit (NaN) is not judged.
-        let rough = |f: &(Vec3, f64)| f.1 > config.max_surface_variation;
-        if fitted.iter().any(rough) {
-            part = part.filter_indices(|i| !rough(&fitted[i]));
+        let rough: Vec<bool> = fitted
+            .iter()
+            .zip(&part.points)
+            .map(|(f, p)| f.1 > config.max_surface_variation && judged(p))
+            .collect();
+        if rough.iter().any(|&r| r) {
+            part = part.filter_indices(|i| !rough[i]);
         }
         let mut normals: Vec<Vec3> = fitted
             .into_iter()
-            .filter(|f| !rough(f))
-            .map(|f| f.0)
+            .zip(&rough)
+            .filter(|(_, r)| !**r)
+            .map(|(f, _)| f.0)
             .collect();
         orient_normals_towards(&part.points, &mut normals, &Vec3::zeros());
         part.normals = Some(normals);
@@ -616,9 +644,10 @@ mod tests {
     }
 
     #[test]
-    fn rough_returns_are_dropped_and_smooth_skin_is_kept() {
+    fn rough_returns_are_dropped_away_from_the_ear_and_smooth_skin_is_kept() {
         // A plane 0.2 m away whose right half scatters by +-3 mm (hair), the
-        // left half by +-0.2 mm (skin noise): 1 mm per pixel.
+        // left half by +-0.2 mm (skin noise): 1 mm per pixel. The core is
+        // the 10 mm around the scan target (the image centre).
         let cam = PinholeCamera::new(200.0, 200.0, 60.0, 60.0, 120, 120).unwrap();
         let mut state = 12345u64;
         let mut uniform = || {
@@ -635,8 +664,9 @@ mod tests {
             .collect();
         let all = DepthToCloudConfig {
             voxel_size_m: 0.0015,
-            target_crop_radius_m: 0.0,
+            target_crop_radius_m: 0.2,
             periphery_radius_m: 0.0,
+            smooth_radius_m: 0.01,
             flying_pixel_max_jump_ratio: 0.0,
             max_surface_variation: 1.0,
             ..Default::default()
@@ -647,16 +677,22 @@ mod tests {
         };
         let a = depth_to_cloud(&depth, 120, 120, &cam, None, &all).unwrap();
         let b = depth_to_cloud(&depth, 120, 120, &cam, None, &filtered).unwrap();
-        let side = |c: &PointCloud, right: bool| {
+        let target = Vec3::new(0.0, 0.0, 0.2);
+        let count = |c: &PointCloud, right: bool, lo: f64, hi: f64| {
             c.points
                 .iter()
-                .filter(|p| (p.x > 0.002) == right && p.x.abs() > 0.002)
+                .filter(|p| {
+                    let d = (*p - target).norm();
+                    (p.x > 0.002) == right && p.x.abs() > 0.002 && d >= lo && d < hi
+                })
                 .count()
         };
         // The smooth half stays (bar its border with the rough one), the
-        // rough half goes.
-        assert!(side(&b, false) as f64 > 0.95 * side(&a, false) as f64);
-        assert!((side(&b, true) as f64) < 0.2 * side(&a, true) as f64);
+        // rough half goes beyond the core and stays in it.
+        assert!(count(&b, false, 0.0, 1.0) as f64 > 0.95 * count(&a, false, 0.0, 1.0) as f64);
+        assert!((count(&b, true, 0.015, 1.0) as f64) < 0.2 * count(&a, true, 0.015, 1.0) as f64);
+        assert_eq!(count(&b, true, 0.0, 0.009), count(&a, true, 0.0, 0.009));
+        assert!(count(&a, true, 0.0, 0.009) > 10);
         assert_eq!(b.normals.as_ref().map(Vec::len), Some(b.len()));
         let bad = DepthToCloudConfig {
             max_surface_variation: f64::NAN,
