@@ -98,7 +98,9 @@ pub struct DepthToCloudConfig {
     /// robot and free-hand scans of three subjects the camera ATE was 8.6
     /// times (geometric mean; up to 12) what it is without hair, 2.0 times
     /// (up to 3.5) with this filter; without hair the filter changes it by
-    /// 1.01 times (0.99-1.03). On the whole cloud, thresholds 0.1, 0.04 and
+    /// 1.01 times (0.99-1.03), on the 96 recordings of `simulate-dataset`
+    /// by nothing (median ratio 1.00; medians 0.094 mm robot, 0.100 mm
+    /// free-hand, with and without). On the whole cloud, thresholds 0.1, 0.04 and
     /// 0.02 gave 4.2, 1.8 and 1.6 times with hair, 1.00, 1.02 and 1.10
     /// without (`bench/robustness/RESULTS.md`, session 23).
     pub max_surface_variation: f64,
