@@ -82,9 +82,10 @@ pub struct DepthToCloudConfig {
     pub normal: NormalConfig,
     /// Points whose normal neighbourhood's surface variation (`λ0 / (λ0 +
     /// λ1 + λ2)`, 0 on a plane, 1/3 for isotropic scatter) exceeds this are
-    /// dropped, beyond `smooth_radius_m` of the scan target only (the
-    /// ear's folds, which global registration's features describe, stay;
-    /// so do points with too few neighbours for a fit): rough returns that
+    /// dropped, beyond `smooth_radius_m` of the scan target only (none
+    /// without the target crop; the ear's folds, which global
+    /// registration's features describe, stay; so do points with too few
+    /// neighbours for a fit): rough returns that
     /// are no surface, above all hair, which covers much of a 110 mm ball
     /// around the ear. 1 keeps every point. Applied to the whole cloud, the
     /// filter made FPFH + RANSAC fail on 3 of 4 seeds of a pair it
@@ -293,9 +294,9 @@ pub fn depth_to_cloud(
     let mut cloud: Option<PointCloud> = None;
     // Rough points are judged beyond `smooth_radius_m` of the scan target
     // only: the ear's own folds are what global registration's features
-    // describe.
+    // describe. Without a target (no crop) nothing is judged.
     let judged =
-        |p: &Vec3| target.is_none_or(|t| (p - t).norm_squared() > config.smooth_radius_m.powi(2));
+        |p: &Vec3| target.is_some_and(|t| (p - t).norm_squared() > config.smooth_radius_m.powi(2));
     for (((points, colors), voxel_m), radius_scale) in parts
         .into_iter()
         .zip([config.voxel_size_m, config.periphery_voxel_size_m])
