@@ -557,8 +557,13 @@ const RING_SECTORS: usize = 8;
 
 /// Which of the [`RING_SECTORS`] azimuth sectors the in-plane offset `(x, y)` lies in.
 fn ring_sector(x: f64, y: f64) -> usize {
+    azimuth_sector(x, y, RING_SECTORS)
+}
+
+/// Which of `sectors` equal azimuth sectors the in-plane offset `(x, y)` lies in.
+pub(crate) fn azimuth_sector(x: f64, y: f64, sectors: usize) -> usize {
     let azimuth = y.atan2(x) + std::f64::consts::PI;
-    ((azimuth / std::f64::consts::TAU * RING_SECTORS as f64) as usize).min(RING_SECTORS - 1)
+    ((azimuth / std::f64::consts::TAU * sectors as f64) as usize).min(sectors.saturating_sub(1))
 }
 
 /// The slab of `points` of thickness [`SLICE_M`] centred at `center` across `dir`.

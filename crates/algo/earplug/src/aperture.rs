@@ -24,7 +24,7 @@
 use f2e_geom::Vec3;
 use nalgebra::{Matrix3, Vector3};
 
-use crate::anatomy::{EarAnatomy, orthonormal_pair};
+use crate::anatomy::{EarAnatomy, azimuth_sector, orthonormal_pair};
 
 /// The ring of skin searched for the wall's departure from the tube starts
 /// at this factor times the canal radius. On session 22's 96 reconstructed
@@ -35,8 +35,9 @@ use crate::anatomy::{EarAnatomy, orthonormal_pair};
 /// degrees (session 21's models 95, the 144 true-surface placements of
 /// `anatomy_robustness` 138).
 pub const APERTURE_RING_RATIO: f64 = 1.15;
-/// ... and is this wide, m (1.5 and 2.5 mm gave the same entrances: the
-/// deepest skin of a sector lies at the ring's inner edge, on the wall).
+/// ... and is this wide, m (at 1.1 times the radius, 1.5 and 2.5 mm gave
+/// the same entrances: the deepest skin of a sector lies at the ring's
+/// inner edge, on the wall; at 1.3 times, 72 and 74 of 96 in the canal).
 pub const APERTURE_RING_WIDTH_M: f64 = 2e-3;
 /// Azimuth sectors around the axis, each giving one mark.
 pub const APERTURE_SECTORS: usize = 16;
@@ -72,9 +73,7 @@ pub fn at_aperture(points: &[Vec3], anatomy: &EarAnatomy) -> EarAnatomy {
         if !(inner..=outer).contains(&d) {
             continue;
         }
-        let azimuth = y.atan2(x) + std::f64::consts::PI;
-        let k = ((azimuth / std::f64::consts::TAU * APERTURE_SECTORS as f64) as usize)
-            .min(APERTURE_SECTORS - 1);
+        let k = azimuth_sector(x, y, APERTURE_SECTORS);
         if marks[k].is_none_or(|m| s > m[2]) {
             marks[k] = Some([x, y, s]);
         }

@@ -316,24 +316,21 @@ pub fn depth_to_cloud(
             radius_m: config.normal.radius_m * radius_scale,
             ..config.normal
         };
-        let fitted = estimate_normals_and_variation_indexed(&part, &normal);
-        // A point without enough neighbours for a fit (NaN) is not judged.
-        let rough: Vec<bool> = fitted
-            .iter()
-            .zip(&part.points)
-            .map(|(f, p)| f.1 > config.max_surface_variation && judged(p))
-            .collect();
-        if rough.iter().any(|&r| r) {
-            part = part.filter_indices(|i| !rough[i]);
-        }
-        let mut normals: Vec<Vec3> = fitted
-            .into_iter()
-            .zip(&rough)
-            .filter(|(_, r)| !**r)
-            .map(|(f, _)| f.0)
-            .collect();
+        let (mut normals, variation): (Vec<Vec3>, Vec<f64>) =
+            estimate_normals_and_variation_indexed(&part, &normal)
+                .into_iter()
+                .unzip();
         orient_normals_towards(&part.points, &mut normals, &Vec3::zeros());
         part.normals = Some(normals);
+        // A point without enough neighbours for a fit (NaN) is not judged.
+        let rough: Vec<bool> = variation
+            .iter()
+            .zip(&part.points)
+            .map(|(&v, p)| v > config.max_surface_variation && judged(p))
+            .collect();
+        if rough.contains(&true) {
+            part = part.filter_indices(|i| !rough[i]);
+        }
         cloud = Some(match cloud {
             None => part,
             Some(mut core) => {
