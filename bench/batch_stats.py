@@ -37,7 +37,37 @@ def calibration_errors(result_dir, recording):
     y, g = c.get("imu_from_camera"), t.get("imu_from_camera")
     if y and g:
         out["cam_imu_deg"] = angle_deg(y, g)
+        sigma = c.get("imu_from_camera_rotation_sigma_rad")
+        if sigma:
+            # The error about each camera axis over its one-sigma (the graph's
+            # marginal): the largest ratio, and the largest sigma (deg).
+            err = rotvec(matmul(transpose(q_to_r(g_quat(g))), q_to_r(y["rotation"]["q"])))
+            out["cam_imu_z"] = max(abs(e) / s for e, s in zip(err, sigma) if s > 0)
+            out["cam_imu_sigma_deg"] = math.degrees(max(sigma))
     return out
+
+def matmul(a, b):
+    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+def transpose(a):
+    return [list(r) for r in zip(*a)]
+
+def g_quat(m):
+    """The rotation of a 4x4 row-major matrix as a quaternion (x, y, z, w)."""
+    r = [row[:3] for row in m[:3]]
+    w = math.sqrt(max(0.0, 1 + r[0][0] + r[1][1] + r[2][2])) / 2
+    if w > 1e-6:
+        return [(r[2][1] - r[1][2]) / (4 * w), (r[0][2] - r[2][0]) / (4 * w), (r[1][0] - r[0][1]) / (4 * w), w]
+    # Near 180 degrees (not expected for a camera-IMU rotation error input).
+    x = math.sqrt(max(0.0, 1 + r[0][0] - r[1][1] - r[2][2])) / 2
+    return [x, (r[0][1] + r[1][0]) / (4 * x), (r[0][2] + r[2][0]) / (4 * x), (r[2][1] - r[1][2]) / (4 * x)]
+
+def rotvec(r):
+    """Log of a rotation matrix (small angles fine)."""
+    angle = math.acos(max(-1.0, min(1.0, (r[0][0] + r[1][1] + r[2][2] - 1) / 2)))
+    v = [r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]]
+    k = 0.5 if angle < 1e-9 else angle / (2 * math.sin(angle))
+    return [k * x for x in v]
 
 for r in sorted(os.listdir(root)):
     p = os.path.join(root, r, "summary.json")
@@ -53,7 +83,7 @@ for r in sorted(os.listdir(root)):
     m = d.get("mould") or {}
     an = e.get("anatomy") or {}
     cal = calibration_errors(os.path.join(root, r), d.get("recording", ""))
-    rows.append(dict(he_deg=cal.get("he_deg"), he_m=cal.get("he_m"), cam_imu_deg=cal.get("cam_imu_deg"),
+    rows.append(dict(he_deg=cal.get("he_deg"), he_m=cal.get("he_m"), cam_imu_deg=cal.get("cam_imu_deg"), cam_imu_z=cal.get("cam_imu_z"), cam_imu_sigma=cal.get("cam_imu_sigma_deg"),
                      imu_dt=abs(cal["imu_dt"]) if "imu_dt" in cal else None,
                      clock_dt=abs(cal["clock_dt"]) if "clock_dt" in cal else None, entr=an.get("entrance_error_m"), entr_depth=an.get("entrance_depth_error_m"), axis=an.get("axis_error_deg"),
                      in_canal=(an.get("entrance_error_m", 1.0) <= 3e-3 and an.get("axis_error_deg", 90.0) <= 20.0) if an else None,
@@ -80,7 +110,13 @@ if cal_rows:
           sum(1 for r in cal_rows if r["cam_imu_deg"] is not None and r["cam_imu_deg"] <= 0.2), "of", sum(1 for r in cal_rows if r["cam_imu_deg"] is not None), "camera-IMU rotations within 0.2 deg;",
           sum(1 for r in cal_rows if r["imu_dt"] is not None and r["imu_dt"] <= 2e-3), "of", sum(1 for r in cal_rows if r["imu_dt"] is not None), "IMU offsets and",
           sum(1 for r in cal_rows if r["clock_dt"] is not None and r["clock_dt"] <= 2e-3), "of", sum(1 for r in cal_rows if r["clock_dt"] is not None), "arm clocks within 2 ms")
-for k, f in [("he_deg", 1), ("he_m", 1e3), ("cam_imu_deg", 1), ("imu_dt", 1e3), ("clock_dt", 1e3), ("ate", 1e3), ("chamfer", 1e3), ("c05", 100), ("vol", 1), ("canal", 1), ("wall", 1), ("entr", 1e3), ("entr_depth", 1e3), ("axis", 1), ("undercut", 1), ("cav", 100), ("total", 1)]:
+    z = [r for r in cal_rows if r["cam_imu_z"] is not None]
+    if z:
+        firm = [r for r in z if r["cam_imu_sigma"] <= 0.1]
+        print("camera-IMU rotation against its sigma (the graph's marginal, per camera axis):",
+              sum(1 for r in z if r["cam_imu_z"] <= 3), "of", len(z), "within 3 sigma;",
+              len(firm), "with every sigma <= 0.1 deg, of which", sum(1 for r in firm if r["cam_imu_deg"] <= 0.2), "within 0.2 deg")
+for k, f in [("he_deg", 1), ("he_m", 1e3), ("cam_imu_deg", 1), ("cam_imu_sigma", 1), ("cam_imu_z", 1), ("imu_dt", 1e3), ("clock_dt", 1e3), ("ate", 1e3), ("chamfer", 1e3), ("c05", 100), ("vol", 1), ("canal", 1), ("wall", 1), ("entr", 1e3), ("entr_depth", 1e3), ("axis", 1), ("undercut", 1), ("cav", 100), ("total", 1)]:
     print(f"{k:9s}", q(k, f))
 for kind in ["_R", "_R_F", "_H", "_H_F"]:
     sel = [r for r in rows if r["rec"].endswith(kind) and (kind.endswith("_F") or not r["rec"].endswith("_F"))]

@@ -129,6 +129,12 @@ pub struct FusionConfig {
     pub imu_lever_arm_prior_sigma_m: f64,
     /// Prior sigma of the camera-IMU rotation around its closed-form value, rad.
     pub imu_rotation_prior_sigma_rad: f64,
+    /// Warn when the graph leaves the camera-IMU rotation about some camera
+    /// axis more uncertain than this (one sigma, rad): the phone turned
+    /// about one axis only. Default 0.0087 (0.5°; the simulator's free-hand
+    /// sweeps, one 130° arc with 3° of wobble, leave 0.12-0.5° about the
+    /// arc's axis, robot scans 0.03-0.08°).
+    pub imu_rotation_sigma_warning_rad: f64,
     /// Estimate the gyroscope's per-axis scale-factor errors against the
     /// arm's rotations (robot scans) or the registration-only graph's and
     /// correct the gyro where they are significant, before the IMU edges
@@ -188,6 +194,7 @@ impl Default for FusionConfig {
             gravity_direction_prior_sigma_rad: 0.05,
             imu_lever_arm_prior_sigma_m: 0.02,
             imu_rotation_prior_sigma_rad: 0.05,
+            imu_rotation_sigma_warning_rad: 0.0087,
             estimate_gyro_scale: false,
             estimate_accel_scale: false,
             known_gyro_scale_error: None,
@@ -269,6 +276,11 @@ impl FusionConfig {
             (
                 "imu_rotation_prior_sigma_rad",
                 self.imu_rotation_prior_sigma_rad,
+                false,
+            ),
+            (
+                "imu_rotation_sigma_warning_rad",
+                self.imu_rotation_sigma_warning_rad,
                 false,
             ),
         ];

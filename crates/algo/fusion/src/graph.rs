@@ -14,12 +14,12 @@ use crate::config::FusionConfig;
 use crate::edges::{EdgeKind, RegistrationEdge};
 use crate::factors::{GravityMagnitudeFactor, ImuFactor, RobotPoseFactor, RobotSample};
 use crate::joint_track::JointTrack;
-use crate::result::{Calibration, EdgeStats, FusionResult};
+use crate::result::{Calibration, EdgeStats, FrameSigma, FusionResult};
 use f2e_geom::{Se3, Vec3, Vec6};
 use f2e_imu::{ImuBias, ImuMeasurement, PreintegrationParams, preintegrate_between};
 use f2e_solver::{
     BetweenSe3, FactorId, LmConfig, PriorSe3, PriorVector, Problem, RobustKernel, SolveReport,
-    VarId, levenberg_marquardt,
+    VarId, VarKey, levenberg_marquardt, marginal_covariances,
 };
 use nalgebra::DMatrix;
 use std::sync::Arc;
@@ -136,7 +136,9 @@ pub(crate) fn solve_graph_to(
         .filter(|(_, id)| problem.is_active(**id))
         .map(|(e, _)| e.clone())
         .collect();
-    collect(&problem, &vars, setup, report, stats, kept, warnings)
+    collect(
+        &problem, &vars, setup, config, report, stats, kept, warnings,
+    )
 }
 
 fn add_variables(problem: &mut Problem, setup: &GraphSetup) -> Vars {
@@ -419,10 +421,49 @@ fn diag_information(sigmas: &Vec6) -> DMatrix<f64> {
     ))
 }
 
+/// The calibration's one-sigma uncertainties from the graph's marginal
+/// covariances at the solution; left `None` where the Hessian is singular.
+/// No sigma for the arm's clock offset: the graph holds the IMU time offset
+/// fixed, and the arm's clock error follows that offset's error one to one
+/// (both are tied to the frames only through the registration), so its
+/// marginal (0.58 ms on the 96 recordings) understated its errors (1.4 ms
+/// RMS).
+fn add_sigmas(problem: &Problem, vars: &Vars, calibration: &mut Calibration) {
+    let sqrt_diag = |m: &DMatrix<f64>, from: usize| {
+        Vec3::new(
+            m[(from, from)].max(0.0).sqrt(),
+            m[(from + 1, from + 1)].max(0.0).sqrt(),
+            m[(from + 2, from + 2)].max(0.0).sqrt(),
+        )
+    };
+    let mut keys = Vec::new();
+    keys.extend(vars.imu_from_camera.map(VarKey::from));
+    keys.extend(vars.flange_from_camera.map(VarKey::from));
+    if keys.is_empty() {
+        return;
+    }
+    let Ok(covariances) = marginal_covariances(problem, &keys) else {
+        return;
+    };
+    let mut covariances = covariances.iter();
+    if vars.imu_from_camera.is_some() {
+        calibration.imu_from_camera_rotation_sigma_rad =
+            covariances.next().map(|m| sqrt_diag(m, 3));
+    }
+    if vars.flange_from_camera.is_some() {
+        calibration.flange_from_camera_sigma = covariances.next().map(|m| FrameSigma {
+            translation_m: sqrt_diag(m, 0),
+            rotation_rad: sqrt_diag(m, 3),
+        });
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn collect(
     problem: &Problem,
     vars: &Vars,
     setup: &GraphSetup,
+    config: &FusionConfig,
     report: SolveReport,
     edges: EdgeStats,
     registration_edges: Vec<RegistrationEdge>,
@@ -453,6 +494,18 @@ fn collect(
         calibration.world_from_base = Some(*problem.value(wb)?);
         calibration.joints_clock_offset_ns =
             Some(robot.clock_offset_ns + (problem.value(tau)? * 1e9).round() as i64);
+    }
+    add_sigmas(problem, vars, &mut calibration);
+    let mut warnings = warnings;
+    if let Some(s) = calibration.imu_from_camera_rotation_sigma_rad
+        && s.max() > config.imu_rotation_sigma_warning_rad
+    {
+        let axis = ["x", "y", "z"][s.imax()];
+        warnings.push(format!(
+            "camera-IMU rotation about the camera's {axis} axis known to {:.2} deg only (one sigma): \
+             the phone turned mostly about that axis; turn it about a second axis too (tilt or roll) while sweeping",
+            s.max().to_degrees()
+        ));
     }
     let velocities_mps = if vars.velocities.is_empty() {
         None

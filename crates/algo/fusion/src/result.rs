@@ -36,6 +36,26 @@ pub struct Calibration {
     pub accel_scale_error: Option<Vec3>,
     /// Gravity in the world frame, m/s².
     pub gravity_in_world_mps2: Option<Vec3>,
+    /// One-sigma uncertainty of `imu_from_camera`'s rotation about the
+    /// camera's x, y and z axes, rad: the graph's marginal covariance at the
+    /// solution. A scan that turns the phone about one axis only leaves the
+    /// rotation about that axis poorly determined (a large sigma).
+    #[serde(default)]
+    pub imu_from_camera_rotation_sigma_rad: Option<Vec3>,
+    /// One-sigma uncertainty of `flange_from_camera`: translation (m) and
+    /// rotation (rad) along and about the camera's axes.
+    #[serde(default)]
+    pub flange_from_camera_sigma: Option<FrameSigma>,
+}
+
+/// Per-axis one-sigma uncertainty of an estimated rigid transform, in the
+/// tangent space of its right-hand frame.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FrameSigma {
+    /// Along x, y, z, m.
+    pub translation_m: Vec3,
+    /// About x, y, z, rad.
+    pub rotation_rad: Vec3,
 }
 
 /// Counts of the graph's edges.

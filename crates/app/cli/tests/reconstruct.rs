@@ -9,6 +9,19 @@ mod common;
 use common::{Scratch, fit2ear, fit2ear_ok as ok};
 use std::path::Path;
 
+/// A 4x4 row-major matrix of `truth.json` as a transform.
+fn truth_transform(v: &serde_json::Value) -> f2e_geom::Se3 {
+    let rows: Vec<Vec<f64>> = serde_json::from_value(v.clone()).unwrap();
+    let m = f2e_geom::Mat4::from_fn(|r, c| rows[r][c]);
+    f2e_geom::Se3::from_matrix(&m).unwrap()
+}
+
+/// `estimate`'s rotation error about each axis of its right-hand frame
+/// (the camera), rad.
+fn rotation_error(estimate: &f2e_geom::Se3, truth: &f2e_geom::Se3) -> f2e_geom::Vec3 {
+    (truth.rotation.inverse() * estimate.rotation).log()
+}
+
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -47,6 +60,38 @@ fn robot_scan_with_card_reconstructs_close_to_the_truth() {
         "report.html",
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
+    }
+    // The calibration's sigmas (the graph's marginals) cover its errors:
+    // on the 96 recordings the errors' RMS was 0.7-0.9 sigma per axis for
+    // the hand-eye and the camera-IMU rotation.
+    let calibration = json(&out.join("calibration.json"));
+    let truth = json(&rec.join("groundtruth/truth.json"));
+    let se3 =
+        |v: &serde_json::Value| -> f2e_geom::Se3 { serde_json::from_value(v.clone()).unwrap() };
+    let sigma3 =
+        |v: &serde_json::Value| -> f2e_geom::Vec3 { serde_json::from_value(v.clone()).unwrap() };
+    let imu = rotation_error(
+        &se3(&calibration["imu_from_camera"]),
+        &truth_transform(&truth["imu_from_camera"]),
+    );
+    let imu_sigma = sigma3(&calibration["imu_from_camera_rotation_sigma_rad"]);
+    let hand_eye = rotation_error(
+        &se3(&calibration["flange_from_camera"]),
+        &truth_transform(&truth["flange_from_camera"]),
+    );
+    let hand_eye_sigma = sigma3(&calibration["flange_from_camera_sigma"]["rotation_rad"]);
+    eprintln!(
+        "camera-IMU error {imu:?} sigma {imu_sigma:?}; hand-eye {hand_eye:?} sigma {hand_eye_sigma:?}"
+    );
+    for a in 0..3 {
+        assert!(
+            imu_sigma[a] > 0.0 && imu[a].abs() < 4.0 * imu_sigma[a],
+            "camera-IMU axis {a}"
+        );
+        assert!(
+            hand_eye_sigma[a] > 0.0 && hand_eye[a].abs() < 4.0 * hand_eye_sigma[a],
+            "hand-eye axis {a}"
+        );
     }
     let summary = json(&out.join("summary.json"));
     let eval = &summary["eval"];

@@ -19,23 +19,48 @@ pub fn marginal_covariances(
     accumulate(&mut system, &lin);
     let n = system.layout.n;
     let zero = vec![0.0; n];
-    let mut out = Vec::with_capacity(keys.len());
+    // One unit column per tangent direction of the non-constant keys, all
+    // solved against a single factorisation.
+    let mut blocks = Vec::with_capacity(keys.len());
+    let mut columns = Vec::new();
     for key in keys {
         let dim = problem.values.dim(*key)?;
-        let Some(b) = system.layout.block_of_var.get(key.0).copied().flatten() else {
-            out.push(DMatrix::zeros(dim, dim));
-            continue;
-        };
-        let off = system.layout.offsets[b];
+        let off = system
+            .layout
+            .block_of_var
+            .get(key.0)
+            .copied()
+            .flatten()
+            .map(|b| system.layout.offsets[b]);
+        if let Some(off) = off {
+            for c in 0..dim {
+                let mut e = vec![0.0; n];
+                e[off + c] = 1.0;
+                columns.push(e);
+            }
+        }
+        blocks.push((dim, off));
+    }
+    let rhs: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
+    let solved = if rhs.is_empty() {
+        Vec::new()
+    } else {
+        system
+            .solve_damped_many(&zero, &rhs)
+            .ok_or_else(|| SolverError::Singular("marginal covariances".into()))?
+    };
+    let mut solved = solved.into_iter();
+    let mut out = Vec::with_capacity(keys.len());
+    for (dim, off) in blocks {
         let mut cov = DMatrix::zeros(dim, dim);
-        for c in 0..dim {
-            let mut e = vec![0.0; n];
-            e[off + c] = 1.0;
-            let x = system
-                .solve_damped(&zero, &e)
-                .ok_or_else(|| SolverError::Singular(format!("variable {}", key.0)))?;
-            for r in 0..dim {
-                cov[(r, c)] = x[off + r];
+        if let Some(off) = off {
+            for c in 0..dim {
+                let x = solved
+                    .next()
+                    .ok_or_else(|| SolverError::Singular("marginal covariances".into()))?;
+                for r in 0..dim {
+                    cov[(r, c)] = x[off + r];
+                }
             }
         }
         out.push(cov);

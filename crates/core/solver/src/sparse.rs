@@ -209,6 +209,14 @@ impl SparseSystem {
 
     /// Solves `(H + diag(damping)) x = rhs`; `None` if not positive definite.
     pub fn solve_damped(&mut self, damping: &[f64], rhs: &[f64]) -> Option<Vec<f64>> {
+        self.solve_damped_many(damping, std::slice::from_ref(&rhs))?
+            .pop()
+    }
+
+    /// Solves `(H + diag(damping)) x = b` for each `b` of `rhs` with one
+    /// factorisation; `None` if not positive definite or a solution is not
+    /// finite.
+    pub fn solve_damped_many(&mut self, damping: &[f64], rhs: &[&[f64]]) -> Option<Vec<Vec<f64>>> {
         self.damped.copy_from_slice(&self.values);
         for (&p, &d) in self.diag_pos.iter().zip(damping) {
             self.damped[p] += d;
@@ -234,15 +242,22 @@ impl SparseSystem {
             )
             .ok()?;
         let llt = LltRef::new(&self.symbolic, &self.l_values);
-        let mut x = rhs.to_vec();
-        let n = x.len();
-        llt.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(&mut x, n, 1),
-            self.par,
-            MemStack::new(&mut self.mem),
-        );
-        x.iter().all(|v| v.is_finite()).then_some(x)
+        let mut out = Vec::with_capacity(rhs.len());
+        for b in rhs {
+            let mut x = b.to_vec();
+            let n = x.len();
+            llt.solve_in_place_with_conj(
+                Conj::No,
+                MatMut::from_column_major_slice_mut(&mut x, n, 1),
+                self.par,
+                MemStack::new(&mut self.mem),
+            );
+            if !x.iter().all(|v| v.is_finite()) {
+                return None;
+            }
+            out.push(x);
+        }
+        Some(out)
     }
 
     /// Number of stored non-zeros of the upper triangle of `H`.
