@@ -93,6 +93,13 @@ fn robot_scan_with_card_reconstructs_close_to_the_truth() {
             "hand-eye axis {a}"
         );
     }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        html.contains("Calibration (estimated)")
+            && html.contains("hand-eye rotation")
+            && html.contains(" ± "),
+        "the report shows the calibration with its sigmas"
+    );
     let summary = json(&out.join("summary.json"));
     let eval = &summary["eval"];
     let ate = eval["trajectory"]["ate_m"]["rmse"].as_f64().unwrap();

@@ -28,6 +28,9 @@ pub struct ReportData<'a> {
     pub facts: Vec<(String, String)>,
     /// Metrics against ground truth, if any (label, value).
     pub metrics: Vec<(String, String)>,
+    /// The self-calibration's estimates, with their one-sigma uncertainties
+    /// where the graph gives them (label, value).
+    pub calibration: Vec<(String, String)>,
     /// Per-stage wall times (stage, seconds).
     pub stage_seconds: Vec<(String, f64)>,
     /// Estimated camera positions (world, metres).
@@ -65,6 +68,9 @@ pub fn render_html(data: &ReportData<'_>) -> String {
     h += &table("Summary", &data.facts);
     if !data.metrics.is_empty() {
         h += &table("Against ground truth", &data.metrics);
+    }
+    if !data.calibration.is_empty() {
+        h += &table("Calibration (estimated)", &data.calibration);
     }
     if !data.meshes.is_empty() {
         h += "<h2>Ear model and earplug</h2><div id=\"f2e-viewer-controls\"></div><canvas id=\"f2e-viewer\"></canvas>";
