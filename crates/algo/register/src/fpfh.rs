@@ -136,11 +136,37 @@ fn check_input(cloud: &PointCloud, config: &FpfhConfig) -> Result<(), RegisterEr
 
 /// Open3D's `ComputePairFeatures`: `(θ, α, φ, d)` of the Darboux frame of a
 /// point pair; zeros for coincident points or a degenerate frame.
+#[cfg(test)]
 fn pair_features(p1: &Vec3, n1: &Vec3, p2: &Vec3, n2: &Vec3) -> [f64; 4] {
+    match darboux(p1, n1, p2, n2) {
+        Some(f) => [
+            f.theta_sin.atan2(f.theta_cos),
+            f.alpha,
+            f.phi,
+            (p2 - p1).norm(),
+        ],
+        None => [0.0; 4],
+    }
+}
+
+/// The angle features of Open3D's `ComputePairFeatures` with θ left as the
+/// two arguments of its `atan2` (the SPFH bins no distance).
+struct PairFeatures {
+    /// `θ = atan2(theta_sin, theta_cos)`.
+    theta_sin: f64,
+    theta_cos: f64,
+    alpha: f64,
+    phi: f64,
+}
+
+/// The Darboux frame's features of a point pair; `None` for coincident
+/// points or a degenerate frame (Open3D's zeros).
+#[inline(always)]
+fn darboux(p1: &Vec3, n1: &Vec3, p2: &Vec3, n2: &Vec3) -> Option<PairFeatures> {
     let mut dp2p1 = p2 - p1;
     let d = dp2p1.norm();
     if d == 0.0 {
-        return [0.0; 4];
+        return None;
     }
     let (mut n1c, mut n2c) = (*n1, *n2);
     let angle1 = n1c.dot(&dp2p1) / d;
@@ -160,13 +186,44 @@ fn pair_features(p1: &Vec3, n1: &Vec3, p2: &Vec3, n2: &Vec3) -> [f64; 4] {
     let v = dp2p1.cross(&n1c);
     let v_norm = v.norm();
     if v_norm == 0.0 {
-        return [0.0; 4];
+        return None;
     }
     let v = v / v_norm;
     let w = n1c.cross(&v);
-    let alpha = v.dot(&n2c);
-    let theta = w.dot(&n2c).atan2(n1c.dot(&n2c));
-    [theta, alpha, phi, d]
+    Some(PairFeatures {
+        theta_sin: w.dot(&n2c),
+        theta_cos: n1c.dot(&n2c),
+        alpha: v.dot(&n2c),
+        phi,
+    })
+}
+
+/// A monotone stand-in for `atan2(y, x)` on `(−π, π]`: from −2 (at −π)
+/// through 0 (at 0) to 2 (at π), the sign of a zero `y` kept as `atan2`
+/// keeps it. NaN for `x = y = 0`.
+#[inline(always)]
+fn pseudo_angle(y: f64, x: f64) -> f64 {
+    (1.0 - x / (x.abs() + y.abs())).copysign(y)
+}
+
+/// The pseudo-angles of the 10 inner edges of the 11 θ bins over `[−π, π]`.
+static THETA_EDGES: std::sync::LazyLock<[f64; 10]> = std::sync::LazyLock::new(|| {
+    std::array::from_fn(|k| {
+        let edge = -PI + (k + 1) as f64 * 2.0 * PI / 11.0;
+        pseudo_angle(edge.sin(), edge.cos())
+    })
+});
+
+/// `bin(atan2(y, x), −π, 2π)` without the `atan2`: the θ bins' edges
+/// compared in pseudo-angle (a third of the SPFH's time went into `atan2`).
+/// The same bin but within rounding of an edge.
+#[inline(always)]
+fn theta_bin(y: f64, x: f64, edges: &[f64; 10]) -> usize {
+    if x == 0.0 && y == 0.0 {
+        return bin(y.atan2(x), -PI, 2.0 * PI);
+    }
+    let p = pseudo_angle(y, x);
+    edges.iter().map(|&e| usize::from(p >= e)).sum()
 }
 
 /// Bin of a value in `[lo, lo + span]` among 11, clamped as in Open3D.
@@ -183,16 +240,29 @@ fn spfh_of(i: usize, nbrs: &[Neighbor], points: &[Vec3], normals: &[Vec3]) -> [f
         return h;
     }
     let incr = 100.0 / (nbrs.len() - 1) as f64;
+    let edges = &*THETA_EDGES;
     for nb in &nbrs[1..] {
-        let f = pair_features(
+        let bins = match darboux(
             &points[i],
             &normals[i],
             &points[nb.index],
             &normals[nb.index],
-        );
-        h[bin(f[0], -PI, 2.0 * PI)] += incr;
-        h[11 + bin(f[1], -1.0, 2.0)] += incr;
-        h[22 + bin(f[2], -1.0, 2.0)] += incr;
+        ) {
+            Some(f) => [
+                theta_bin(f.theta_sin, f.theta_cos, edges),
+                bin(f.alpha, -1.0, 2.0),
+                bin(f.phi, -1.0, 2.0),
+            ],
+            // Open3D's zero features.
+            None => [
+                bin(0.0, -PI, 2.0 * PI),
+                bin(0.0, -1.0, 2.0),
+                bin(0.0, -1.0, 2.0),
+            ],
+        };
+        h[bins[0]] += incr;
+        h[11 + bins[1]] += incr;
+        h[22 + bins[2]] += incr;
     }
     h
 }
@@ -291,6 +361,40 @@ mod tests {
             for (x, y) in a.iter().zip(b) {
                 assert!((x - y).abs() < 1e-2, "{x} vs {y}");
             }
+        }
+    }
+
+    #[test]
+    fn theta_bins_match_atan2_bins() {
+        // A deterministic spread of directions, the axes and signed zeros:
+        // the same bin as Open3D's `atan2` then truncation.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut cases: Vec<(f64, f64)> = (0..200_000).map(|_| (next(), next())).collect();
+        for y in [0.0, -0.0, 1.0, -1.0, 1e-300, -1e-300] {
+            for x in [0.0, -0.0, 1.0, -1.0, 1e-300, -1e-300] {
+                cases.push((y, x));
+            }
+        }
+        let edges = &*THETA_EDGES;
+        for (y, x) in cases {
+            assert_eq!(
+                theta_bin(y, x, edges),
+                bin(y.atan2(x), -PI, 2.0 * PI),
+                "atan2({y}, {x})"
+            );
+        }
+        // On an edge's own direction either neighbouring bin is right (both
+        // sides round).
+        for k in 1..11 {
+            let edge = -PI + k as f64 * 2.0 * PI / 11.0;
+            let b = theta_bin(edge.sin(), edge.cos(), edges);
+            assert!(b == k || b + 1 == k, "edge {k}: bin {b}");
         }
     }
 
