@@ -6,10 +6,11 @@
 use crate::joint_track::JointTrack;
 use f2e_geom::{Se3, So3, Vec3};
 use f2e_imu::{
-    AccelScaleConfig, AccelScaleEstimate, GyroScaleConfig, GyroScaleEstimate, ImuBias,
-    ImuMeasurement, PreintegrationParams, angular_speed_from_gyro, angular_speed_from_rotations,
-    camera_imu_rotation, estimate_accel_scale, estimate_gyro_scale, estimate_time_offset,
-    preintegrate_between,
+    AccelScaleConfig, AccelScaleEstimate, CameraImuRotationConfig, GyroScaleConfig,
+    GyroScaleEstimate, ImuBias, ImuError, ImuMeasurement, PreintegrationParams,
+    angular_speed_from_gyro, angular_speed_from_rotations, camera_imu_rotation,
+    camera_imu_rotation_axis_aligned, estimate_accel_scale, estimate_gyro_scale,
+    estimate_time_offset, preintegrate_between,
 };
 use f2e_robot::hand_eye_ax_xb;
 
@@ -92,15 +93,33 @@ pub fn hand_eye(base_from_flange: &[Se3], world_from_camera: &[Se3], step: usize
     hand_eye_ax_xb(&motions).ok().map(|r| r.flange_from_camera)
 }
 
+/// A sweep about one axis that maps further than this from every
+/// axis-aligned camera-IMU mounting is not resolved by assuming one, rad
+/// (5°; phones are mounted within a fraction of a degree).
+const MAX_AXIS_ALIGNED_MISMATCH_RAD: f64 = 0.087;
+
+/// The closed-form camera-IMU rotation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraImuRotation {
+    /// `imu_from_camera`.
+    pub rotation: So3,
+    /// The sweep turned about one axis only and the rotation about it is
+    /// the nearest axis-aligned mounting's, not a measurement.
+    pub assumed_axis_aligned: bool,
+}
+
 /// `imu_from_camera` rotation from gyro-integrated rotations against
 /// registration rotations `step` frames apart (IMU already on the frames' clock).
+/// Where every pair turns about one axis, the rotation about it is taken
+/// from the nearest axis-aligned mounting
+/// ([`f2e_imu::camera_imu_rotation_axis_aligned`]).
 pub fn imu_from_camera_rotation(
     imu: &[ImuMeasurement],
     frame_times_ns: &[i64],
     world_from_camera: &[Se3],
     step: usize,
     params: &PreintegrationParams,
-) -> Option<So3> {
+) -> Option<CameraImuRotation> {
     let mut pairs = Vec::new();
     for i in (0..frame_times_ns.len()).step_by(1) {
         let j = i + step;
@@ -121,7 +140,23 @@ pub fn imu_from_camera_rotation(
             pim.delta_rotation(),
         ));
     }
-    camera_imu_rotation(&pairs).ok().map(|(r, _)| r)
+    match camera_imu_rotation(&pairs) {
+        Ok((rotation, _)) => Some(CameraImuRotation {
+            rotation,
+            assumed_axis_aligned: false,
+        }),
+        Err(ImuError::Degenerate(_)) => camera_imu_rotation_axis_aligned(
+            &pairs,
+            &CameraImuRotationConfig::default(),
+            MAX_AXIS_ALIGNED_MISMATCH_RAD,
+        )
+        .ok()
+        .map(|rotation| CameraImuRotation {
+            rotation,
+            assumed_axis_aligned: true,
+        }),
+        Err(_) => None,
+    }
 }
 
 /// The gyroscope's per-axis scale errors from `world_from_camera` (a

@@ -420,7 +420,16 @@ fn calibrate_sensors(input: &FusionInput<'_>, chain: &[Se3], config: &FusionConf
             config.calibration_step_frames.min(3),
             &params,
         ) {
-            Some(rot) => {
+            Some(found) => {
+                let rot = found.rotation;
+                if found.assumed_axis_aligned {
+                    warnings.push(
+                        "the phone turned about one axis only: the camera-IMU rotation about it \
+                         is assumed axis-aligned (turn the phone about a second axis too while \
+                         sweeping)"
+                            .into(),
+                    );
+                }
                 // The arm's poses where there is one (they do not drift; over
                 // 3 s its encoders' noise is small against the turn), else
                 // the registration poses (drift: 1 s).

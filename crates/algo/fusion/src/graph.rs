@@ -442,8 +442,12 @@ fn add_sigmas(problem: &Problem, vars: &Vars, calibration: &mut Calibration) {
     if keys.is_empty() {
         return;
     }
-    let Ok(covariances) = marginal_covariances(problem, &keys) else {
-        return;
+    let covariances = match marginal_covariances(problem, &keys) {
+        Ok(c) => c,
+        Err(e) => {
+            tracing::warn!("calibration uncertainties not computed: {e}");
+            return;
+        }
     };
     let mut covariances = covariances.iter();
     if vars.imu_from_camera.is_some() {

@@ -303,3 +303,54 @@ fn robot_scan_calibrates_imu_scale_factors() {
         ignored.ate_m
     );
 }
+
+/// The camera-IMU rotation's sigma says what the sweep determined: a
+/// free-hand arc with no angular wobble turns the phone about one axis (the
+/// closed form then takes the nearest axis-aligned mounting about it, and
+/// the IMU is used), which leaves the rotation about that axis poorly known
+/// (a wide sigma and the warning), while the same arc with 10 degrees of
+/// wobble pins it; the estimate's error stays within a few sigma either
+/// way. About 7 s in release.
+#[test]
+fn a_one_axis_sweep_leaves_the_camera_imu_rotation_about_it_uncertain() {
+    let sigma_and_error = |wobble_deg: f64| {
+        let mut cfg = sim_config(Capture::Hand, false, 4, 30);
+        cfg.trajectory.wobble_deg = wobble_deg;
+        cfg.trajectory.tremor_deg = 0.0;
+        let (rec, truth) = simulate_in_memory(&cfg).unwrap();
+        let prepared = clouds(&rec, &RegistrationConfig::default());
+        let run = run_on(&rec, truth, &prepared, &sources(true, false));
+        let c = &run.result.calibration;
+        eprintln!(
+            "warnings {:?} edges {:?}",
+            run.result.warnings, run.result.edges
+        );
+        let sigma = c.imu_from_camera_rotation_sigma_rad.unwrap();
+        let error = (run.truth.imu_from_camera.rotation.inverse()
+            * c.imu_from_camera.unwrap().rotation)
+            .log();
+        let warned = run
+            .result
+            .warnings
+            .iter()
+            .any(|w| w.contains("camera-IMU rotation about"));
+        eprintln!(
+            "wobble {wobble_deg} deg: sigma {:?} deg, error {:?} deg, warned {warned}, ATE {:.3} mm",
+            sigma.map(f64::to_degrees),
+            error.map(f64::to_degrees),
+            run.ate_m * 1e3
+        );
+        (sigma, error, warned)
+    };
+    let (flat, flat_error, flat_warned) = sigma_and_error(0.0);
+    let (wobbly, wobbly_error, wobbly_warned) = sigma_and_error(10.0);
+    // The sweep turns about the camera's x axis.
+    assert!(flat.x > 3.0 * flat.y.max(flat.z), "{flat:?}");
+    assert!(flat.x > 2.0 * wobbly.x, "{flat:?} vs {wobbly:?}");
+    assert!(flat_warned && !wobbly_warned);
+    for (e, s) in [(flat_error, flat), (wobbly_error, wobbly)] {
+        for a in 0..3 {
+            assert!(e[a].abs() < 4.0 * s[a], "axis {a}: error {e:?} sigma {s:?}");
+        }
+    }
+}

@@ -27,7 +27,8 @@ pub use accel_scale::{
 };
 pub use angular_speed::{angular_speed_from_gyro, angular_speed_from_rotations};
 pub use camera_imu_rotation::{
-    CameraImuRotationConfig, CameraImuRotationReport, camera_imu_rotation, camera_imu_rotation_with,
+    CameraImuRotationConfig, CameraImuRotationReport, camera_imu_rotation,
+    camera_imu_rotation_axis_aligned, camera_imu_rotation_with,
 };
 pub use camera_imu_rotation_bias::camera_imu_rotation_and_gyro_bias;
 pub use gravity::{GravityEstimate, gravity_in_world_from_rest};

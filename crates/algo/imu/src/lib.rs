@@ -38,9 +38,10 @@ pub use calibration::{
     AccelScaleConfig, AccelScaleEstimate, CameraImuRotationConfig, CameraImuRotationReport,
     GravityEstimate, GyroScaleConfig, GyroScaleEstimate, TimeOffset, TimeOffsetConfig,
     angular_speed_from_gyro, angular_speed_from_rotations, camera_imu_rotation,
-    camera_imu_rotation_and_gyro_bias, camera_imu_rotation_with, correct_accel_scale,
-    correct_gyro_scale, estimate_accel_scale, estimate_gyro_scale, estimate_time_offset,
-    estimate_time_offset_with, gravity_in_world_from_rest, significant_scale_error,
+    camera_imu_rotation_and_gyro_bias, camera_imu_rotation_axis_aligned, camera_imu_rotation_with,
+    correct_accel_scale, correct_gyro_scale, estimate_accel_scale, estimate_gyro_scale,
+    estimate_time_offset, estimate_time_offset_with, gravity_in_world_from_rest,
+    significant_scale_error,
 };
 pub use error::ImuError;
 pub use factor::{ImuFactorResidual, ImuResidual, imu_residual};

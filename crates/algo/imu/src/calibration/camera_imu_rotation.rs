@@ -135,6 +135,126 @@ pub fn camera_imu_rotation_with(
     Ok((imu_from_camera, report))
 }
 
+/// `imu_from_camera` from pairs that all turn about one axis (where
+/// [`camera_imu_rotation_with`] reports them degenerate), for a device whose
+/// camera and IMU axes are aligned up to a quarter-turn permutation, as a
+/// phone's are (a TrueDepth camera's and Core Motion's frames differ by a
+/// multiple of 90 degrees about each axis, within a fraction of a degree of
+/// mounting error). The pairs give the sweep's axis in both frames; of the
+/// rotations that map the one onto the other, the one closest to an
+/// axis-aligned rotation is returned. What the rotation about the sweep's
+/// axis really is the pairs cannot say: its error is the mounting error
+/// about that axis.
+///
+/// Errors: fewer than 2 usable pairs; the sweep's axis in the two frames
+/// further than `max_misalignment_rad` from every axis-aligned rotation.
+pub fn camera_imu_rotation_axis_aligned(
+    pairs: &[(So3, So3)],
+    config: &CameraImuRotationConfig,
+    max_misalignment_rad: f64,
+) -> Result<So3, ImuError> {
+    let axes = rotation_vectors(pairs, config.min_rotation_rad)?;
+    if axes.len() < 2 {
+        return Err(ImuError::TooFew {
+            what: "camera-IMU rotation pairs with non-zero rotation",
+            needed: 2,
+            got: axes.len(),
+        });
+    }
+    // The sweep's axis in each frame: the rotation vectors summed with the
+    // sign of the first (a sweep that turns back flips them).
+    let reference = axes[0].0.1;
+    let (mut camera_axis, mut imu_axis) = (Vec3::zeros(), Vec3::zeros());
+    for ((_, cam), (_, imu)) in &axes {
+        let sign = if cam.dot(&reference) < 0.0 { -1.0 } else { 1.0 };
+        camera_axis += cam * sign;
+        imu_axis += imu * sign;
+    }
+    let (Some(a_c), Some(a_i)) = (
+        camera_axis.try_normalize(1e-12),
+        imu_axis.try_normalize(1e-12),
+    ) else {
+        return Err(ImuError::Degenerate(
+            "camera-IMU rotation: the pairs' rotations cancel".into(),
+        ));
+    };
+    // The rotations Y with Y a_c = a_i: Exp(ψ a_i) · Y0, Y0 the shortest
+    // turn from a_c to a_i.
+    let y0 = shortest_turn(&a_c, &a_i).matrix();
+    let k = f2e_geom::lie::hat(&a_i);
+    let k2 = k * k;
+    let mut best: Option<(f64, Mat3)> = None;
+    for p in axis_aligned_rotations() {
+        // tr(Pᵀ Exp(ψK) Y0) = tr(N) + tr(K²N) + sin ψ tr(KN) − cos ψ tr(K²N)
+        // with N = Y0 Pᵀ (Rodrigues), largest at ψ = atan2(tr KN, −tr K²N).
+        let n = y0 * p.transpose();
+        let psi = (k * n).trace().atan2(-(k2 * n).trace());
+        let y = (Mat3::identity() + k * psi.sin() + k2 * (1.0 - psi.cos())) * y0;
+        let off = ((p.transpose() * y).trace() - 1.0) * 0.5;
+        let angle = off.clamp(-1.0, 1.0).acos();
+        if best.as_ref().is_none_or(|b| angle < b.0) {
+            best = Some((angle, y));
+        }
+    }
+    match best {
+        Some((angle, y)) if angle <= max_misalignment_rad => {
+            Ok(So3::from_matrix_orthonormalized(&y))
+        }
+        Some((angle, _)) => Err(ImuError::Degenerate(format!(
+            "camera-IMU rotation: the sweep's axis maps {:.1} deg away from any axis-aligned mounting",
+            angle.to_degrees()
+        ))),
+        None => Err(ImuError::Degenerate(
+            "camera-IMU rotation: no candidate".into(),
+        )),
+    }
+}
+
+/// The shortest rotation taking unit `a` onto unit `b`.
+fn shortest_turn(a: &Vec3, b: &Vec3) -> So3 {
+    let axis = a.cross(b);
+    let (s, c) = (axis.norm(), a.dot(b));
+    if s < 1e-12 {
+        if c > 0.0 {
+            return So3::exp(&Vec3::zeros());
+        }
+        // Opposite: half a turn about any axis perpendicular to a.
+        let helper = if a.x.abs() < 0.9 {
+            Vec3::x()
+        } else {
+            Vec3::y()
+        };
+        let perp = a.cross(&helper).normalize();
+        return So3::exp(&(perp * std::f64::consts::PI));
+    }
+    So3::exp(&(axis / s * s.atan2(c)))
+}
+
+/// The 24 rotations whose matrices are signed permutations.
+fn axis_aligned_rotations() -> Vec<Mat3> {
+    let perms = [
+        [0, 1, 2],
+        [0, 2, 1],
+        [1, 0, 2],
+        [1, 2, 0],
+        [2, 0, 1],
+        [2, 1, 0],
+    ];
+    let mut out = Vec::with_capacity(24);
+    for perm in perms {
+        for signs in 0..8u8 {
+            let mut m = Mat3::zeros();
+            for (row, &col) in perm.iter().enumerate() {
+                m[(row, col)] = if signs & (1 << row) != 0 { -1.0 } else { 1.0 };
+            }
+            if m.determinant() > 0.0 {
+                out.push(m);
+            }
+        }
+    }
+    out
+}
+
 /// The pairs as (camera, imu) rotations plus their rotation vectors, skipping
 /// near-identity pairs.
 fn rotation_vectors(
@@ -168,4 +288,66 @@ fn weighted_procrustes(axes: &[AxisPair], weights: &[f64]) -> (So3, [f64; 3]) {
     }
     let (x, s) = f2e_geom::alignment::kabsch_rotation(&h);
     (x, s)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// Pairs turning about `axis` (camera frame) through several angles,
+    /// seen by an IMU mounted at `imu_from_camera`.
+    fn one_axis_pairs(imu_from_camera: &So3, axis: &Vec3) -> Vec<(So3, So3)> {
+        (1..20)
+            .map(|k| {
+                let cam = So3::exp(&(axis.normalize() * (0.01 * k as f64)));
+                (cam, *imu_from_camera * cam * imu_from_camera.inverse())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_24_axis_aligned_rotations_are_distinct_rotations() {
+        let all = axis_aligned_rotations();
+        assert_eq!(all.len(), 24);
+        for (i, a) in all.iter().enumerate() {
+            assert!((a * a.transpose() - Mat3::identity()).norm() < 1e-12);
+            assert!(all[..i].iter().all(|b| (a - b).norm() > 0.5));
+        }
+    }
+
+    #[test]
+    fn a_one_axis_sweep_is_resolved_to_the_nearest_axis_aligned_mounting() {
+        // A quarter turn about z (camera x -> IMU y) with 0.6 deg of mounting
+        // error, swept about (nearly) the camera's x axis.
+        let quarter = So3::exp(&Vec3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2));
+        let error = Vec3::new(0.006, -0.004, 0.003);
+        let truth = quarter * So3::exp(&error);
+        let axis = Vec3::new(1.0, 0.02, -0.01);
+        let pairs = one_axis_pairs(&truth, &axis);
+        assert!(matches!(
+            camera_imu_rotation(&pairs),
+            Err(ImuError::Degenerate(_))
+        ));
+        let y = camera_imu_rotation_axis_aligned(&pairs, &Default::default(), 0.1).unwrap();
+        // The sweep's axis maps exactly; about it, the answer is the
+        // axis-aligned mounting's (off by at most the mounting error).
+        let a = axis.normalize();
+        assert!((y * a - truth * a).norm() < 1e-9);
+        assert!((truth.inverse() * y).angle() <= error.norm() + 1e-9);
+        assert!((quarter.inverse() * y).angle() <= error.norm() + 1e-9);
+        // A sweep turning back and forth gives the same answer.
+        let mut back_and_forth = pairs.clone();
+        back_and_forth.extend(pairs.iter().map(|(c, i)| (c.inverse(), i.inverse())));
+        let z =
+            camera_imu_rotation_axis_aligned(&back_and_forth, &Default::default(), 0.1).unwrap();
+        assert!((z.inverse() * y).angle() < 1e-9);
+        // The sweep's axis mapped 29 degrees from any axis-aligned mounting
+        // would map it: refused.
+        let odd = So3::exp(&Vec3::new(0.0, 0.0, 0.5)) * quarter;
+        let pairs = one_axis_pairs(&odd, &Vec3::new(0.0, 1.0, 0.0));
+        assert!(camera_imu_rotation_axis_aligned(&pairs, &Default::default(), 0.1).is_err());
+        // Too few pairs.
+        assert!(camera_imu_rotation_axis_aligned(&pairs[..1], &Default::default(), 0.1).is_err());
+    }
 }
