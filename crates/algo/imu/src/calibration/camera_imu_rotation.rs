@@ -81,13 +81,6 @@ pub fn camera_imu_rotation_with(
     config: &CameraImuRotationConfig,
 ) -> Result<(So3, CameraImuRotationReport), ImuError> {
     let axes = rotation_vectors(pairs, config.min_rotation_rad)?;
-    if axes.len() < 2 {
-        return Err(ImuError::TooFew {
-            what: "camera-IMU rotation pairs with non-zero rotation",
-            needed: 2,
-            got: axes.len(),
-        });
-    }
     let mut weights = vec![1.0; axes.len()];
     let (mut imu_from_camera, _) = weighted_procrustes(&axes, &weights);
     for _ in 0..config.max_iterations {
@@ -154,13 +147,6 @@ pub fn camera_imu_rotation_axis_aligned(
     max_misalignment_rad: f64,
 ) -> Result<So3, ImuError> {
     let axes = rotation_vectors(pairs, config.min_rotation_rad)?;
-    if axes.len() < 2 {
-        return Err(ImuError::TooFew {
-            what: "camera-IMU rotation pairs with non-zero rotation",
-            needed: 2,
-            got: axes.len(),
-        });
-    }
     // The sweep's axis in each frame: the rotation vectors summed with the
     // sign of the first (a sweep that turns back flips them).
     let reference = axes[0].0.1;
@@ -256,7 +242,7 @@ fn axis_aligned_rotations() -> Vec<Mat3> {
 }
 
 /// The pairs as (camera, imu) rotations plus their rotation vectors, skipping
-/// near-identity pairs.
+/// near-identity pairs; at least 2 must remain.
 fn rotation_vectors(
     pairs: &[(So3, So3)],
     min_rotation_rad: f64,
@@ -270,6 +256,13 @@ fn rotation_vectors(
         if a.norm().max(b.norm()) >= min_rotation_rad {
             out.push(((*cam, a), (*imu, b)));
         }
+    }
+    if out.len() < 2 {
+        return Err(ImuError::TooFew {
+            what: "camera-IMU rotation pairs with non-zero rotation",
+            needed: 2,
+            got: out.len(),
+        });
     }
     Ok(out)
 }
