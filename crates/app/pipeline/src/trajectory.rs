@@ -4,7 +4,7 @@
 //! inputs; no algorithm lives here.
 
 use f2e_fusion::{Calibration, EdgeStats, FusionConfig, FusionInput, JointMeasurement, fuse};
-use f2e_geom::Se3;
+use f2e_geom::{Se3, Vec3};
 use f2e_imu::ImuMeasurement;
 use f2e_register::{
     DepthToCloudConfig, PreparedCloud, RegistrationConfig, depth_to_cloud, prepare,
@@ -198,4 +198,92 @@ fn prepare_clouds(
             prepare(cloud, &config.register).map_err(err)
         })
         .collect()
+}
+
+/// The calibration as (label, value) rows, each estimate with `± sigma`
+/// (one sigma, per axis) where the graph's marginals give one: the report's
+/// Calibration table and `fit2ear trajectory`'s summary.
+pub fn calibration_rows(c: &Calibration) -> Vec<(String, String)> {
+    let v3 = |v: &Vec3, scale: f64, digits: usize| {
+        format!(
+            "({:.d$}, {:.d$}, {:.d$})",
+            v.x * scale,
+            v.y * scale,
+            v.z * scale,
+            d = digits
+        )
+    };
+    let with_sigma = |value: String, sigma: Option<String>| match sigma {
+        Some(s) => format!("{value} ± {s}"),
+        None => value,
+    };
+    let mut rows = Vec::new();
+    if let Some(x) = &c.flange_from_camera {
+        let s = c.flange_from_camera_sigma.as_ref();
+        rows.push((
+            "hand-eye translation (flange_from_camera), mm".to_string(),
+            with_sigma(
+                v3(&x.translation, 1e3, 3),
+                s.map(|s| v3(&s.translation_m, 1e3, 3)),
+            ),
+        ));
+        rows.push((
+            "hand-eye rotation (rotation vector), deg".to_string(),
+            with_sigma(
+                v3(&x.rotation.log(), 180.0 / std::f64::consts::PI, 3),
+                s.map(|s| v3(&s.rotation_rad, 180.0 / std::f64::consts::PI, 3)),
+            ),
+        ));
+    }
+    if let Some(y) = &c.imu_from_camera {
+        rows.push((
+            "camera-IMU rotation (imu_from_camera, rotation vector), deg".to_string(),
+            with_sigma(
+                v3(&y.rotation.log(), 180.0 / std::f64::consts::PI, 3),
+                c.imu_from_camera_rotation_sigma_rad.as_ref().map(|s| {
+                    format!(
+                        "{} about the camera's axes",
+                        v3(s, 180.0 / std::f64::consts::PI, 3)
+                    )
+                }),
+            ),
+        ));
+    }
+    let offset = |ns: i64, correlation: Option<f64>| match correlation {
+        Some(r) => format!("{:.2} ms (correlation {r:.3})", ns as f64 * 1e-6),
+        None => format!("{:.2} ms", ns as f64 * 1e-6),
+    };
+    if let Some(ns) = c.imu_time_offset_ns {
+        rows.push((
+            "IMU time offset (IMU clock − frame clock)".to_string(),
+            offset(ns, c.imu_time_offset_correlation),
+        ));
+    }
+    if let Some(ns) = c.joints_clock_offset_ns {
+        rows.push((
+            "arm clock offset (joint log − frame clock)".to_string(),
+            offset(ns, c.joints_clock_offset_correlation),
+        ));
+    }
+    for (label, v, scale, unit) in [
+        (
+            "gyroscope bias",
+            &c.gyro_bias_radps,
+            180.0 / std::f64::consts::PI,
+            "deg/s",
+        ),
+        ("accelerometer bias", &c.accel_bias_mps2, 1.0, "m/s²"),
+        ("gyroscope scale error", &c.gyro_scale_error, 100.0, "%"),
+        (
+            "accelerometer scale error",
+            &c.accel_scale_error,
+            100.0,
+            "%",
+        ),
+    ] {
+        if let Some(v) = v {
+            rows.push((format!("{label}, {unit}"), v3(v, scale, 4)));
+        }
+    }
+    rows
 }

@@ -115,6 +115,9 @@ pub fn run(args: TrajectoryArgs) -> anyhow::Result<()> {
         r.cloud_seconds,
         r.fusion_seconds
     );
+    for (label, value) in f2e_pipeline::trajectory::calibration_rows(&result.calibration) {
+        outln!("calibration: {label}: {value}");
+    }
     for w in &result.warnings {
         outln!("warning: {w}");
     }
