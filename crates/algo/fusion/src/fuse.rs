@@ -227,6 +227,7 @@ fn profile_imu_time_offset(
             edges,
             &trial_config,
             config.imu_offset_profile_cost_tolerance,
+            false,
         )
         .ok()?
         .report

@@ -83,16 +83,19 @@ pub fn solve_graph(
         edges,
         config,
         LmConfig::default().relative_cost_tolerance,
+        true,
     )
 }
 
 /// [`solve_graph`] with each Levenberg-Marquardt run stopping when an
-/// accepted step lowers the cost by less than `relative_cost_tolerance`.
+/// accepted step lowers the cost by less than `relative_cost_tolerance`,
+/// and the calibration's sigmas (a factorisation more) only when asked.
 pub(crate) fn solve_graph_to(
     setup: &GraphSetup,
     edges: &[RegistrationEdge],
     config: &FusionConfig,
     relative_cost_tolerance: f64,
+    with_sigmas: bool,
 ) -> Result<FusionResult, FusionError> {
     config.validate()?;
     let n = setup.frame_timestamps_ns.len();
@@ -137,7 +140,15 @@ pub(crate) fn solve_graph_to(
         .map(|(e, _)| e.clone())
         .collect();
     collect(
-        &problem, &vars, setup, config, report, stats, kept, warnings,
+        &problem,
+        &vars,
+        setup,
+        config,
+        with_sigmas,
+        report,
+        stats,
+        kept,
+        warnings,
     )
 }
 
@@ -468,6 +479,7 @@ fn collect(
     vars: &Vars,
     setup: &GraphSetup,
     config: &FusionConfig,
+    with_sigmas: bool,
     report: SolveReport,
     edges: EdgeStats,
     registration_edges: Vec<RegistrationEdge>,
@@ -499,7 +511,9 @@ fn collect(
         calibration.joints_clock_offset_ns =
             Some(robot.clock_offset_ns + (problem.value(tau)? * 1e9).round() as i64);
     }
-    add_sigmas(problem, vars, &mut calibration);
+    if with_sigmas {
+        add_sigmas(problem, vars, &mut calibration);
+    }
     let mut warnings = warnings;
     if let Some(s) = calibration.imu_from_camera_rotation_sigma_rad
         && s.max() > config.imu_rotation_sigma_warning_rad
