@@ -122,6 +122,8 @@ for kind in ["_R", "_R_F", "_H", "_H_F"]:
     sel = [r for r in rows if r["rec"].endswith(kind) and (kind.endswith("_F") or not r["rec"].endswith("_F"))]
     if sel:
         a = [r["ate"]*1e3 for r in sel if r["ate"] is not None]; c = [r["chamfer"]*1e3 for r in sel if r["chamfer"] is not None]
+        if not a or not c:
+            continue
         print(f"{kind:5s} n={len(sel)} ATE mean {st.mean(a):.3f} max {max(a):.3f}  Chamfer mean {st.mean(c):.3f} max {max(c):.3f}")
 if "-v" in sys.argv:
     for r in rows: print(r)
