@@ -169,30 +169,29 @@ pub fn camera_imu_rotation_axis_aligned(
     let y0 = shortest_turn(&a_c, &a_i).matrix();
     let k = f2e_geom::lie::hat(&a_i);
     let k2 = k * k;
-    let mut best: Option<(f64, Mat3)> = None;
-    for p in axis_aligned_rotations() {
-        // tr(Pᵀ Exp(ψK) Y0) = tr(N) + tr(K²N) + sin ψ tr(KN) − cos ψ tr(K²N)
-        // with N = Y0 Pᵀ (Rodrigues), largest at ψ = atan2(tr KN, −tr K²N).
-        let n = y0 * p.transpose();
-        let psi = (k * n).trace().atan2(-(k2 * n).trace());
-        let y = (Mat3::identity() + k * psi.sin() + k2 * (1.0 - psi.cos())) * y0;
-        let off = ((p.transpose() * y).trace() - 1.0) * 0.5;
-        let angle = off.clamp(-1.0, 1.0).acos();
-        if best.as_ref().is_none_or(|b| angle < b.0) {
-            best = Some((angle, y));
-        }
-    }
-    match best {
-        Some((angle, y)) if angle <= max_misalignment_rad => {
-            Ok(So3::from_matrix_orthonormalized(&y))
-        }
-        Some((angle, _)) => Err(ImuError::Degenerate(format!(
+    // Of each axis-aligned mounting P, the member of the family closest to
+    // it: tr(Pᵀ Exp(ψK) Y0) = tr(N) + tr(K²N) + sin ψ tr(KN) − cos ψ tr(K²N)
+    // with N = Y0 Pᵀ (Rodrigues), largest at ψ = atan2(tr KN, −tr K²N).
+    let (angle, y) = axis_aligned_rotations()
+        .into_iter()
+        .map(|p| {
+            let n = y0 * p.transpose();
+            let psi = (k * n).trace().atan2(-(k2 * n).trace());
+            let y = (Mat3::identity() + k * psi.sin() + k2 * (1.0 - psi.cos())) * y0;
+            let cos = ((p.transpose() * y).trace() - 1.0) * 0.5;
+            (cos.clamp(-1.0, 1.0).acos(), y)
+        })
+        .fold(
+            (f64::INFINITY, y0),
+            |best, c| if c.0 < best.0 { c } else { best },
+        );
+    if angle <= max_misalignment_rad {
+        Ok(So3::from_matrix_orthonormalized(&y))
+    } else {
+        Err(ImuError::Degenerate(format!(
             "camera-IMU rotation: the sweep's axis maps {:.1} deg away from any axis-aligned mounting",
             angle.to_degrees()
-        ))),
-        None => Err(ImuError::Degenerate(
-            "camera-IMU rotation: no candidate".into(),
-        )),
+        )))
     }
 }
 
