@@ -41,7 +41,7 @@ def calibration_errors(result_dir, recording):
         if sigma:
             # The error about each camera axis over its one-sigma (the graph's
             # marginal): the largest ratio, and the largest sigma (deg).
-            err = rotvec(matmul(transpose(q_to_r(g_quat(g))), q_to_r(y["rotation"]["q"])))
+            err = rotvec(matmul(transpose([row[:3] for row in g[:3]]), q_to_r(y["rotation"]["q"])))
             out["cam_imu_z"] = max(abs(e) / s for e, s in zip(err, sigma) if s > 0)
             out["cam_imu_sigma_deg"] = math.degrees(max(sigma))
     return out
@@ -51,16 +51,6 @@ def matmul(a, b):
 
 def transpose(a):
     return [list(r) for r in zip(*a)]
-
-def g_quat(m):
-    """The rotation of a 4x4 row-major matrix as a quaternion (x, y, z, w)."""
-    r = [row[:3] for row in m[:3]]
-    w = math.sqrt(max(0.0, 1 + r[0][0] + r[1][1] + r[2][2])) / 2
-    if w > 1e-6:
-        return [(r[2][1] - r[1][2]) / (4 * w), (r[0][2] - r[2][0]) / (4 * w), (r[1][0] - r[0][1]) / (4 * w), w]
-    # Near 180 degrees (not expected for a camera-IMU rotation error input).
-    x = math.sqrt(max(0.0, 1 + r[0][0] - r[1][1] - r[2][2])) / 2
-    return [x, (r[0][1] + r[1][0]) / (4 * x), (r[0][2] + r[2][0]) / (4 * x), (r[2][1] - r[1][2]) / (4 * x)]
 
 def rotvec(r):
     """Log of a rotation matrix (small angles fine)."""

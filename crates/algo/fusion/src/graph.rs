@@ -483,7 +483,7 @@ fn collect(
     report: SolveReport,
     edges: EdgeStats,
     registration_edges: Vec<RegistrationEdge>,
-    warnings: Vec<String>,
+    mut warnings: Vec<String>,
 ) -> Result<FusionResult, FusionError> {
     let world_from_camera = vars
         .poses
@@ -514,7 +514,6 @@ fn collect(
     if with_sigmas {
         add_sigmas(problem, vars, &mut calibration);
     }
-    let mut warnings = warnings;
     if let Some(s) = calibration.imu_from_camera_rotation_sigma_rad
         && s.max() > config.imu_rotation_sigma_warning_rad
     {
