@@ -258,7 +258,11 @@ pub fn depth_to_cloud(
         Some(_) if config.periphery_radius_m > 0.0 => config.periphery_radius_m.powi(2),
         _ => f64::INFINITY,
     };
-    let mut parts = [(Vec::new(), Vec::new()), (Vec::new(), Vec::new())];
+    // Room for every valid pixel in each part: no regrowth while pushing
+    // (pages never written cost nothing).
+    let most = valid.iter().filter(|&&v| v).count();
+    let with_room = || (Vec::with_capacity(most), Vec::new());
+    let mut parts = [with_room(), with_room()];
     for row in r0..r1 {
         for col in c0..c1 {
             let i = row * w + col;
@@ -389,35 +393,27 @@ fn valid_mask(depth_m: &[f32], w: usize, h: usize, config: &DepthToCloudConfig) 
     let ratio = config.flying_pixel_max_jump_ratio;
     let mut valid = vec![false; w * h];
     for row in 0..h {
-        for col in 0..w {
-            let i = row * w + col;
-            let z = depth_m[i];
+        let line = &depth_m[row * w..(row + 1) * w];
+        // The rows above and below, where there are (else this row again:
+        // a pixel never jumps from itself).
+        let above = &depth_m[row.saturating_sub(1) * w..][..w];
+        let below = &depth_m[(row + 1).min(h - 1) * w..][..w];
+        for (col, (&z, v)) in line.iter().zip(&mut valid[row * w..]).enumerate() {
             if !in_range(z) {
                 continue;
             }
-            let mut flying = false;
-            if ratio > 0.0 {
-                let max_jump = ratio * z as f64;
-                let mut check = |j: usize| {
-                    let zj = depth_m[j];
-                    if zj.is_finite() && zj > 0.0 && ((zj - z) as f64).abs() > max_jump {
-                        flying = true;
-                    }
-                };
-                if col > 0 {
-                    check(i - 1);
-                }
-                if col + 1 < w {
-                    check(i + 1);
-                }
-                if row > 0 {
-                    check(i - w);
-                }
-                if row + 1 < h {
-                    check(i + w);
-                }
+            if ratio <= 0.0 {
+                *v = true;
+                continue;
             }
-            valid[i] = !flying;
+            let max_jump = ratio * z as f64;
+            // A valid neighbour (finite, positive) more than `max_jump` away;
+            // `&`, not `&&`: no branch per neighbour.
+            let jumps =
+                |zj: f32| (zj > 0.0) & (zj < f32::INFINITY) & (((zj - z) as f64).abs() > max_jump);
+            let left = line[col.saturating_sub(1)];
+            let right = line[(col + 1).min(w - 1)];
+            *v = !(jumps(left) | jumps(right) | jumps(above[col]) | jumps(below[col]));
         }
     }
     valid
@@ -737,6 +733,72 @@ mod tests {
                 .len(),
             50
         );
+    }
+
+    /// The flying-pixel rule as stated, pixel by pixel with bounds checks:
+    /// the reference for the branch-free row loop of `valid_mask`.
+    fn valid_mask_by_the_rule(
+        depth: &[f32],
+        w: usize,
+        h: usize,
+        c: &DepthToCloudConfig,
+    ) -> Vec<bool> {
+        let ok = |z: f32| z.is_finite() && z > 0.0;
+        let in_range = |z: f32| ok(z) && z as f64 >= c.min_depth_m && z as f64 <= c.max_depth_m;
+        (0..w * h)
+            .map(|i| {
+                let (row, col, z) = (i / w, i % w, depth[i]);
+                let mut neighbours = Vec::new();
+                if col > 0 {
+                    neighbours.push(i - 1);
+                }
+                if col + 1 < w {
+                    neighbours.push(i + 1);
+                }
+                if row > 0 {
+                    neighbours.push(i - w);
+                }
+                if row + 1 < h {
+                    neighbours.push(i + w);
+                }
+                let max_jump = c.flying_pixel_max_jump_ratio * z as f64;
+                in_range(z)
+                    && (c.flying_pixel_max_jump_ratio <= 0.0
+                        || !neighbours
+                            .iter()
+                            .any(|&j| ok(depth[j]) && ((depth[j] - z) as f64).abs() > max_jump))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_valid_mask_follows_the_flying_pixel_rule_everywhere() {
+        let mut next = f2e_geom::testing::lcg(5);
+        for (w, h) in [(1, 1), (1, 7), (9, 1), (2, 2), (23, 17)] {
+            // Depths around 0.2 m with steps, and invalid samples of every kind.
+            let depth: Vec<f32> = (0..w * h)
+                .map(|_| match (next() * 12.0) as u32 {
+                    0 => f32::NAN,
+                    1 => 0.0,
+                    2 => f32::INFINITY,
+                    3 => -0.2,
+                    4 => 0.9,
+                    5 => 0.3,
+                    _ => 0.2 + 0.004 * next() as f32,
+                })
+                .collect();
+            for ratio in [0.0, 0.02, 0.5] {
+                let config = DepthToCloudConfig {
+                    flying_pixel_max_jump_ratio: ratio,
+                    ..Default::default()
+                };
+                assert_eq!(
+                    valid_mask(&depth, w, h, &config),
+                    valid_mask_by_the_rule(&depth, w, h, &config),
+                    "{w}x{h}, ratio {ratio}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -13,6 +13,7 @@
 //! | [`mesh`] | [`TriangleMesh`]: indexed triangles with optional normals and colours |
 //! | [`nn`] | nearest-neighbour search behind [`NearestNeighbors`]: [`KdTree`], [`DenseGrid`] (bounded queries on dense clouds), [`LazyKdTree`], [`VoxelHashMap`], [`BruteForce`] (the test oracle) |
 //! | [`voxel_downsample`] | Open3D-style voxel-grid averaging |
+//! | [`floor`] | [`floor_to_i64`]: a voxel key's `floor() as i64` without a library call |
 //! | [`normals`] | PCA normals from k-nearest or hybrid radius neighbourhoods, oriented to a viewpoint |
 //! | [`testing`] | numeric-Jacobian checks and small fixture meshes used by every crate's tests |
 //!
@@ -25,6 +26,7 @@ pub mod alignment;
 pub mod camera;
 pub mod depth_holes;
 pub mod error;
+pub mod floor;
 pub mod lens_distortion;
 pub mod lie;
 pub mod mesh;
@@ -41,6 +43,7 @@ pub mod voxel_downsample;
 pub use camera::PinholeCamera;
 pub use depth_holes::count_enclosed_holes;
 pub use error::GeomError;
+pub use floor::floor_to_i64;
 pub use lens_distortion::LensDistortion;
 pub use lie::{Se3, So3};
 pub use mesh::TriangleMesh;

@@ -2,6 +2,7 @@
 //! voxel, the mean of its points (and of their normals and colours).
 
 use crate::error::GeomError;
+use crate::floor::floor_to_i64;
 use crate::point_cloud::PointCloud;
 use crate::radix_sort::radix_sort_pairs;
 use crate::types::Vec3;
@@ -26,9 +27,9 @@ pub fn voxel_downsample(cloud: &PointCloud, voxel_size_m: f64) -> Result<PointCl
     // comparison sort and a thirtieth of a hash map, the same output).
     let key_of = |p: &Vec3| {
         [
-            (p.x / voxel_size_m).floor() as i64,
-            (p.y / voxel_size_m).floor() as i64,
-            (p.z / voxel_size_m).floor() as i64,
+            floor_to_i64(p.x / voxel_size_m),
+            floor_to_i64(p.y / voxel_size_m),
+            floor_to_i64(p.z / voxel_size_m),
         ]
     };
     let finite: Vec<u32> = (0..cloud.points.len() as u32)
@@ -70,7 +71,13 @@ pub fn voxel_downsample(cloud: &PointCloud, voxel_size_m: f64) -> Result<PointCl
         count: u32,
     }
     // Runs of equal keys, each summed in index order.
-    let mut keyed: Vec<Acc> = Vec::new();
+    // One accumulator per distinct key: no regrowth.
+    let distinct = order
+        .windows(2)
+        .filter(|w| keys[w[0] as usize] != keys[w[1] as usize])
+        .count()
+        + usize::from(!order.is_empty());
+    let mut keyed: Vec<Acc> = Vec::with_capacity(distinct);
     let mut last: Option<[i64; 3]> = None;
     for &j in &order {
         let key = keys[j as usize];

@@ -143,16 +143,21 @@ pub fn covariances_for(
 }
 
 /// The inverse of the combined covariance of two discs with unit thin axes
-/// `a` and `b` and thin-axis ratio `epsilon`:
+/// `a` and `b` and thin-axis ratio `epsilon`, times `weight`:
 /// `C = s (2I − k (a aᵀ + b bᵀ))`, `k = 1 − ε`, `s` = [`DISC_SCALE_M2`].
 /// By Woodbury with `U = [a b]`:
-/// `C⁻¹ = (½ I − ¼ U G⁻¹ Uᵀ) / s`, `G = −I/k + ½ UᵀU`.
-/// `None` when `C` is singular (ε = 0 and parallel axes).
-fn disc_pair_information(a: &Vec3, b: &Vec3, epsilon: f64) -> Option<Mat3> {
+/// `C⁻¹ = (½ I − ¼ U G⁻¹ Uᵀ) / s`, `G = −I/k + ½ UᵀU`, written out entry by
+/// entry (symmetric: six of them) with the weight folded into the three
+/// coefficients; the pose graph's registration edges make this the inner
+/// loop of a trajectory. `None` when `C` is singular (ε = 0 and parallel
+/// axes).
+fn disc_pair_information(a: &Vec3, b: &Vec3, epsilon: f64, weight: f64) -> Option<Mat3> {
     let k = 1.0 - epsilon;
     if k <= 0.0 {
         // Round discs: C = 2 s I... or worse; a general inverse handles it.
-        return (disc(a, epsilon) + disc(b, epsilon)).try_inverse();
+        return (disc(a, epsilon) + disc(b, epsilon))
+            .try_inverse()
+            .map(|m| m * weight);
     }
     let c = a.dot(b);
     let (d, e) = (0.5 - 1.0 / k, 0.5 * c);
@@ -160,11 +165,18 @@ fn disc_pair_information(a: &Vec3, b: &Vec3, epsilon: f64) -> Option<Mat3> {
     if !(det > 1e-12) {
         return None;
     }
-    // U G⁻¹ Uᵀ = (d (a aᵀ + b bᵀ) − e (a bᵀ + b aᵀ)) / det.
-    let f = 0.25 / det;
-    let ab = a * b.transpose();
-    let ugu = (a * a.transpose() + b * b.transpose()) * (d * f) - (ab + ab.transpose()) * (e * f);
-    Some((Mat3::identity() * 0.5 - ugu) / DISC_SCALE_M2)
+    // U G⁻¹ Uᵀ = (d (a aᵀ + b bᵀ) − e (a bᵀ + b aᵀ)) / det, so entry (r, c)
+    // of the result is `half δ_rc − along (a_r a_c + b_r b_c) + across
+    // (a_r b_c + b_r a_c)`.
+    let scale = weight / DISC_SCALE_M2;
+    let f = 0.25 / det * scale;
+    let (half, along, across) = (0.5 * scale, d * f, e * f);
+    let entry = |r: usize, c: usize| {
+        across * (a[r] * b[c] + b[r] * a[c]) - along * (a[r] * a[c] + b[r] * b[c])
+    };
+    let (m00, m11, m22) = (half + entry(0, 0), half + entry(1, 1), half + entry(2, 2));
+    let (m10, m20, m21) = (entry(1, 0), entry(2, 0), entry(2, 1));
+    Some(Mat3::new(m00, m10, m20, m10, m11, m21, m20, m21, m22))
 }
 
 struct Gicp<'a> {
@@ -184,6 +196,8 @@ impl Objective for Gicp<'_> {
         s: &mut System,
     ) {
         let e = pa - self.target_points[j];
+        // d(exp(δ) p')/dδ = [I, −p'^].
+        let w = config.kernel.weight(e.norm());
         let m = match (self.source_covs, self.target_covs) {
             (
                 Covariances::Discs {
@@ -194,15 +208,14 @@ impl Objective for Gicp<'_> {
                     normals: nt,
                     epsilon: et,
                 },
-            ) if epsilon == et => disc_pair_information(&nt[j], &(rotation * ns[i]), *epsilon),
+            ) if epsilon == et => disc_pair_information(&nt[j], &(rotation * ns[i]), *epsilon, w),
             (source, target) => (target.matrix(j)
                 + rotation * source.matrix(i) * rotation.transpose())
-            .try_inverse(),
+            .try_inverse()
+            .map(|m| m * w),
         };
         let Some(m) = m else { return };
-        // d(exp(δ) p')/dδ = [I, −p'^].
-        let w = config.kernel.weight(e.norm());
-        s.add_point_block(&(m * w), pa, &e);
+        s.add_point_block(&m, pa, &e);
     }
 }
 
@@ -324,7 +337,7 @@ mod tests {
         for epsilon in [1e-3, 0.05, 0.5] {
             for _ in 0..200 {
                 let (a, b) = (unit(), unit());
-                let m = disc_pair_information(&a, &b, epsilon).unwrap();
+                let m = disc_pair_information(&a, &b, epsilon, 1.0).unwrap();
                 let c = disc(&a, epsilon) + disc(&b, epsilon);
                 let err = (c * m - Mat3::identity()).abs().max();
                 assert!(err < 1e-9, "eps {epsilon}: |CM - I| = {err}");
@@ -332,14 +345,19 @@ mod tests {
             // Parallel and anti-parallel axes: the thinnest combined disc.
             let a = unit();
             for b in [a, -a] {
-                let m = disc_pair_information(&a, &b, epsilon).unwrap();
+                let m = disc_pair_information(&a, &b, epsilon, 1.0).unwrap();
                 let c = disc(&a, epsilon) + disc(&b, epsilon);
                 assert!((c * m - Mat3::identity()).abs().max() < 1e-9);
             }
         }
         // Flat discs with one axis: C is singular, and said to be.
         let a = unit();
-        assert!(disc_pair_information(&a, &a, 0.0).is_none());
+        assert!(disc_pair_information(&a, &a, 0.0, 1.0).is_none());
+        // The weight scales the whole matrix.
+        let (a, b) = (unit(), unit());
+        let m1 = disc_pair_information(&a, &b, 1e-3, 1.0).unwrap();
+        let m3 = disc_pair_information(&a, &b, 1e-3, 0.3).unwrap();
+        assert!((m1 * 0.3 - m3).abs().max() < 1e-9 * m1.abs().max());
     }
 
     #[test]

@@ -5,7 +5,7 @@
 use super::config::BLOCK_EDGE;
 use super::volume::{MAX_BLOCK_COORD, TsdfVolume};
 use crate::error::SurfaceError;
-use f2e_geom::{PinholeCamera, Se3, Vec3};
+use f2e_geom::{PinholeCamera, Se3, Vec3, floor_to_i64};
 use rayon::prelude::*;
 
 /// Per-pixel reading weights of one frame (0 marks an unusable pixel) and
@@ -255,7 +255,7 @@ impl TsdfVolume {
                     for (k, seen) in last.iter_mut().enumerate() {
                         let dz = -trunc + 2.0 * trunc * k as f64 / steps as f64;
                         let q = (p + dir * dz) / block;
-                        let key = [q.x.floor() as i64, q.y.floor() as i64, q.z.floor() as i64];
+                        let key = [floor_to_i64(q.x), floor_to_i64(q.y), floor_to_i64(q.z)];
                         if key != *seen {
                             *seen = key;
                             out.push(key);
