@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Camera-trajectory ATE of `fit2ear trajectory` over the recordings of a
 # `fit2ear simulate-dataset` folder, with any trajectory options, and the
-# wall time of each run: one line per recording, then the median, mean and
-# maximum ATE (mm) and the median wall time (s).
+# wall and CPU (user + system) time of each run: one line per recording
+# (name, ATE mm, wall s, CPU s), then the median, mean and maximum ATE and the
+# median wall and CPU times. On a shared machine the wall time follows the
+# other processes' load; CPU / 2 is what the run would take on two free
+# cores at perfect parallel efficiency, so the two bracket it.
 #
 #   bench/fusion/batch_ate.sh DATASET OUT [GLOB] [-- trajectory options...]
 #
@@ -27,24 +30,27 @@ table=$out/ate.txt
 for rec in "$ds"/$glob; do
   [ -d "$rec/groundtruth" ] || continue
   name=$(basename "$rec")
-  start=$(date +%s.%N)
-  if ! "$bin" trajectory "$rec" --out "$out/$name" "$@" > "$out/$name.log" 2>&1; then
+  # bash's `time`: wall, user and system seconds of the run.
+  TIMEFORMAT='%R %U %S'
+  if ! { time "$bin" trajectory "$rec" --out "$out/$name" "$@" > "$out/$name.log" 2>&1; } 2> "$out/$name.time"; then
     echo "$name FAIL" | tee -a "$table"
     continue
   fi
-  end=$(date +%s.%N)
+  read -r wall user sys < "$out/$name.time"
   ate=$("$bin" eval-trajectory "$out/$name/trajectory.tum" "$rec/groundtruth/trajectory.tum" |
     awk '/^ATE/ {print $3}')
-  printf '%s %s %.2f\n' "$name" "$ate" "$(echo "$end - $start" | bc)" | tee -a "$table"
+  printf '%s %s %.2f %.2f\n' "$name" "$ate" "$wall" "$(echo "$user + $sys" | bc)" | tee -a "$table"
 done
 python3 - "$table" <<'EOF'
 import statistics as st, sys
-rows = [l.split() for l in open(sys.argv[1]) if len(l.split()) == 3]
+rows = [l.split() for l in open(sys.argv[1]) if len(l.split()) == 4]
 ate = [float(r[1]) for r in rows]
 wall = [float(r[2]) for r in rows]
+cpu = [float(r[3]) for r in rows]
 failed = sum(1 for l in open(sys.argv[1]) if l.split()[1:2] == ["FAIL"])
 if ate:
     print(f"{len(ate)} recordings ({failed} failed): ATE median {st.median(ate):.3f} mm, "
           f"mean {st.mean(ate):.3f}, max {max(ate):.3f}; at most 0.1 mm: {sum(a <= 0.1 for a in ate)}; "
-          f"wall median {st.median(wall):.2f} s")
+          f"wall median {st.median(wall):.2f} s (90th percentile {sorted(wall)[int(0.9 * (len(wall) - 1))]:.2f}), "
+          f"CPU median {st.median(cpu):.2f} s")
 EOF

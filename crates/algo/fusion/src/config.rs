@@ -96,11 +96,13 @@ pub struct FusionConfig {
     pub imu_offset_profile_range_s: f64,
     /// Each of the profile's graph solves stops when an accepted step lowers
     /// the cost by less than this fraction (the final solve: 1e-8). Default
-    /// 1e-6, a few hundredths of what a millisecond of offset changes the
-    /// cost by near its minimum (about 1.6e-4 over 0.6 ms on S01_L_R): with
-    /// it and the 1.25 ms stop below, the profile found the same offsets to
-    /// within 0.05 ms on 32 simulated recordings, in 0.33 s instead of
-    /// 0.41-0.44 s on S01_L_H.
+    /// 1e-5, a fifteenth of what the 1.25 ms steps below change the cost by
+    /// near its minimum (about 1.6e-4 over 0.6 ms on S01_L_R), and the solver
+    /// converges about tenfold per step, so the cost it stops at is within
+    /// about 1e-6 of its minimum: on the 96 simulated recordings the
+    /// offsets came out within 0.001 ms of 1e-6's and every ATE the same to
+    /// 0.1 µm, for one LM iteration fewer per solve (4.5 % fewer instructions
+    /// for a 30-frame trajectory).
     pub imu_offset_profile_cost_tolerance: f64,
     /// The profile halves its step down to this offset spacing, s. Default
     /// 1.5 ms (steps of 20, 10, 5, 2.5, 1.25 ms, then the parabola's
@@ -183,7 +185,7 @@ impl Default for FusionConfig {
             known_imu_time_offset_ns: None,
             close_group_guesses: true,
             imu_offset_profile_range_s: 0.08,
-            imu_offset_profile_cost_tolerance: 1e-6,
+            imu_offset_profile_cost_tolerance: 1e-5,
             imu_offset_profile_min_step_s: 1.5e-3,
             refine_clock_offset: true,
             known_joint_clock_offset_ns: None,
