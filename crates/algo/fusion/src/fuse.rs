@@ -16,7 +16,7 @@ use crate::edges::{
 };
 use crate::graph::{GraphSetup, ImuSetup, RobotSetup, solve_graph, solve_graph_to};
 use crate::joint_track::{JointMeasurement, JointTrack};
-use crate::result::{Calibration, FusionResult};
+use crate::result::{Calibration, FusionResult, StageSeconds};
 use f2e_geom::{Se3, So3, Vec3};
 use f2e_imu::{
     ImuMeasurement, PreintegrationParams, angular_speed_from_gyro, angular_speed_from_rotations,
@@ -62,17 +62,22 @@ pub fn fuse(
         config,
     )?;
     let chain = chain_from_consecutive(n, &edges, &mut warnings);
+    let mut seconds = StageSeconds {
+        consecutive_registration: t0.elapsed().as_secs_f64(),
+        ..StageSeconds::default()
+    };
     tracing::info!(
         "consecutive registration: {} edges, {failed} failed, {:.2} s",
         edges.len(),
-        t0.elapsed().as_secs_f64()
+        seconds.consecutive_registration
     );
     let t1 = std::time::Instant::now();
 
     // 2-4. Time offsets, hand-eye, camera-IMU rotation and gravity from the
     //      registration chain; initial poses from the arm where there is one.
     let mut sensors = calibrate_sensors(input, &chain, config);
-    tracing::info!("calibration: {:.2} s", t1.elapsed().as_secs_f64());
+    seconds.calibration = t1.elapsed().as_secs_f64();
+    tracing::info!("calibration: {:.2} s", seconds.calibration);
 
     // 5. Group pairs (full smoothing) and loop closures, guessed from the
     //    initial poses so that global registration is only a fallback.
@@ -89,10 +94,11 @@ pub fn fuse(
     let guess = |i: usize, j: usize| Some(initial[i].inverse() * initial[j]);
     let t2 = std::time::Instant::now();
     let (more, more_failed) = register_pairs(input.clouds, &pairs, guess, registration, config)?;
+    seconds.group_registration = t2.elapsed().as_secs_f64();
     tracing::info!(
         "group and loop registration: {} pairs, {more_failed} failed, {:.2} s",
         pairs.len(),
-        t2.elapsed().as_secs_f64()
+        seconds.group_registration
     );
     let t3 = std::time::Instant::now();
     edges.extend(more);
@@ -174,6 +180,7 @@ pub fn fuse(
                 sensors.calibration.imu_time_offset_correlation = correlation;
             }
         }
+        seconds.imu_offset_profile = t.elapsed().as_secs_f64();
     }
     warnings.append(&mut sensors.warnings);
     let setup = GraphSetup {
@@ -184,8 +191,10 @@ pub fn fuse(
         calibration: sensors.calibration,
     };
     let mut result = solve_graph(&setup, &edges, config)?;
-    tracing::info!("pose graph: {:.2} s", t3.elapsed().as_secs_f64());
+    seconds.pose_graph = t3.elapsed().as_secs_f64() - seconds.imu_offset_profile;
+    tracing::info!("pose graph: {:.2} s", seconds.pose_graph);
     result.edges.failed_registrations = failed;
+    result.stage_seconds = seconds;
     warnings.append(&mut result.warnings);
     result.warnings = warnings;
     Ok(result)

@@ -14,7 +14,7 @@ use crate::config::FusionConfig;
 use crate::edges::{EdgeKind, RegistrationEdge};
 use crate::factors::{GravityMagnitudeFactor, ImuFactor, RobotPoseFactor, RobotSample};
 use crate::joint_track::JointTrack;
-use crate::result::{Calibration, EdgeStats, FrameSigma, FusionResult};
+use crate::result::{Calibration, EdgeStats, FrameSigma, FusionResult, StageSeconds};
 use f2e_geom::{Se3, Vec3, Vec6};
 use f2e_imu::{ImuBias, ImuMeasurement, PreintegrationParams, preintegrate_between};
 use f2e_solver::{
@@ -542,5 +542,6 @@ fn collect(
         edges,
         registration_edges,
         warnings,
+        stage_seconds: StageSeconds::default(),
     })
 }

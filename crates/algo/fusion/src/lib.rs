@@ -33,4 +33,4 @@ pub use error::FusionError;
 pub use fuse::{FusionInput, fuse};
 pub use graph::{GraphSetup, ImuSetup, RobotSetup, solve_graph};
 pub use joint_track::{JointMeasurement, JointTrack};
-pub use result::{Calibration, EdgeStats, FrameSigma, FusionResult};
+pub use result::{Calibration, EdgeStats, FrameSigma, FusionResult, StageSeconds};

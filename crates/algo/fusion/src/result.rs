@@ -77,6 +77,24 @@ pub struct EdgeStats {
     pub robot: usize,
 }
 
+/// Wall time of each stage of [`crate::fuse`], seconds (zero where a stage
+/// did not run).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct StageSeconds {
+    /// Registration of consecutive frames.
+    pub consecutive_registration: f64,
+    /// The closed-form calibrations (time offsets, hand-eye, camera-IMU).
+    pub calibration: f64,
+    /// Registration of the group, group-link and loop-closure pairs.
+    pub group_registration: f64,
+    /// The IMU time offset's profile of graph solves.
+    pub imu_offset_profile: f64,
+    /// The other graph solves: the registration-only graph (and the
+    /// calibration again on it), the final graph and its uncertainties.
+    pub pose_graph: f64,
+}
+
 /// The fused trajectory.
 #[derive(Clone, Debug)]
 pub struct FusionResult {
@@ -94,4 +112,6 @@ pub struct FusionResult {
     pub registration_edges: Vec<RegistrationEdge>,
     /// Partial failures worth telling the user about.
     pub warnings: Vec<String>,
+    /// Where the time went.
+    pub stage_seconds: StageSeconds,
 }

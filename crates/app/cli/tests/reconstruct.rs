@@ -102,6 +102,27 @@ fn robot_scan_with_card_reconstructs_close_to_the_truth() {
     );
     let summary = json(&out.join("summary.json"));
     let eval = &summary["eval"];
+    // The fusion's time, stage by stage, within its total.
+    let report = &summary["trajectory"];
+    let stages = &report["fusion_stage_seconds"];
+    let parts: Vec<f64> = [
+        "consecutive_registration",
+        "calibration",
+        "group_registration",
+        "imu_offset_profile",
+        "pose_graph",
+    ]
+    .iter()
+    .map(|k| stages[k].as_f64().unwrap_or(-1.0))
+    .collect();
+    let fusion_s = report["fusion_seconds"].as_f64().unwrap_or(0.0);
+    assert!(
+        parts.iter().all(|&p| p >= 0.0)
+            && parts[0] > 0.0
+            && parts[2] > 0.0
+            && parts.iter().sum::<f64>() <= fusion_s + 1e-3,
+        "{stages} against {fusion_s} s"
+    );
     let ate = eval["trajectory"]["ate_m"]["rmse"].as_f64().unwrap();
     // Measured 0.26 mm ATE, 0.22 mm Chamfer, 92.9 % at 0.5 mm when these
     // bounds were set; 0.124 mm and 0.147 mm in session 23.

@@ -3,7 +3,9 @@
 //! graph). The adapter between `f2e_io`'s recording and `f2e_fusion`'s plain
 //! inputs; no algorithm lives here.
 
-use f2e_fusion::{Calibration, EdgeStats, FusionConfig, FusionInput, JointMeasurement, fuse};
+use f2e_fusion::{
+    Calibration, EdgeStats, FusionConfig, FusionInput, JointMeasurement, StageSeconds, fuse,
+};
 use f2e_geom::{Se3, Vec3};
 use f2e_imu::ImuMeasurement;
 use f2e_register::{
@@ -68,6 +70,9 @@ pub struct TrajectoryReport {
     pub cloud_seconds: f64,
     /// Seconds spent in registration and the graph.
     pub fusion_seconds: f64,
+    /// `fusion_seconds` stage by stage.
+    #[serde(default)]
+    pub fusion_stage_seconds: StageSeconds,
 }
 
 /// The stage's output.
@@ -160,6 +165,7 @@ pub fn estimate_trajectory(
             .collect(),
         cloud_seconds,
         fusion_seconds: t1.elapsed().as_secs_f64(),
+        fusion_stage_seconds: result.stage_seconds,
     };
     Ok(TrajectoryResult {
         world_from_camera: times

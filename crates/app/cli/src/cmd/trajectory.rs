@@ -115,6 +115,16 @@ pub fn run(args: TrajectoryArgs) -> anyhow::Result<()> {
         r.cloud_seconds,
         r.fusion_seconds
     );
+    let s = &r.fusion_stage_seconds;
+    outln!(
+        "time: clouds {:.2} s, registration {:.2} s consecutive + {:.2} s groups, calibration {:.2} s, IMU offset profile {:.2} s, pose graph {:.2} s",
+        r.cloud_seconds,
+        s.consecutive_registration,
+        s.group_registration,
+        s.calibration,
+        s.imu_offset_profile,
+        s.pose_graph
+    );
     for (label, value) in f2e_pipeline::trajectory::calibration_rows(&result.calibration) {
         outln!("calibration: {label}: {value}");
     }
