@@ -196,7 +196,6 @@ impl Objective for Gicp<'_> {
         s: &mut System,
     ) {
         let e = pa - self.target_points[j];
-        // d(exp(δ) p')/dδ = [I, −p'^].
         let w = config.kernel.weight(e.norm());
         let m = match (self.source_covs, self.target_covs) {
             (
@@ -215,6 +214,7 @@ impl Objective for Gicp<'_> {
             .map(|m| m * w),
         };
         let Some(m) = m else { return };
+        // d(exp(δ) p')/dδ = [I, −p'^].
         s.add_point_block(&m, pa, &e);
     }
 }

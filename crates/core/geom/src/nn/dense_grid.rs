@@ -152,22 +152,7 @@ impl DenseGrid {
     pub fn nearest_within_sq(&self, query: &Vec3, max_sq: f64) -> Option<Neighbor> {
         // Index u32::MAX loses every tie, so a point at exactly `max_sq` wins.
         let mut best = (max_sq, u32::MAX);
-        // The query's own cell first: its nearest point bounds the search
-        // (the rows and the x run it spans) far tighter than a loose
-        // `max_sq` does. Its points are visited again; ties still go to the
-        // lower index.
-        if let Some(cell) = self.cell_of(query) {
-            let (s, e) = (self.starts[cell] as usize, self.starts[cell + 1] as usize);
-            for (p, &i) in self.points[s..e].iter().zip(&self.indices[s..e]) {
-                let (dx, dy, dz) = (p[0] - query.x, p[1] - query.y, p[2] - query.z);
-                let d = dx * dx + dy * dy + dz * dz;
-                if d < best.0 || (d == best.0 && i < best.1) {
-                    best = (d, i);
-                }
-            }
-        }
-        let bound = best.0;
-        self.for_each_candidate(query, bound, |i, d| {
+        self.for_each_candidate(query, max_sq, |i, d| {
             if d < best.0 || (d == best.0 && i < best.1) {
                 best = (d, i);
             }
@@ -282,22 +267,6 @@ impl DenseGrid {
                 }
             }
         }
-    }
-
-    /// The cell holding `query`, if it lies inside the grid (`None` for a
-    /// query outside the grid's box or not finite).
-    #[inline]
-    fn cell_of(&self, query: &Vec3) -> Option<usize> {
-        let mut cell = 0usize;
-        for k in (0..3).rev() {
-            let u = (query[k] - self.origin[k]) * self.inv_cell[k];
-            // Also false for NaN.
-            if !(u >= 0.0 && u < self.dims[k] as f64) {
-                return None;
-            }
-            cell = cell * self.dims[k] + u as usize;
-        }
-        Some(cell)
     }
 
     /// The largest distance from `query` to the grid's box: a ball this
