@@ -107,18 +107,17 @@ pub fn run(args: TrajectoryArgs) -> anyhow::Result<()> {
         r.edges.robot
     );
     outln!(
-        "solver: {} iterations, cost {:.4e} -> {:.4e}, converged {}; clouds {:.2} s, fusion {:.2} s",
+        "solver: {} iterations, cost {:.4e} -> {:.4e}, converged {}",
         r.solver_iterations,
         r.solver_initial_cost,
         r.solver_final_cost,
-        r.solver_converged,
-        r.cloud_seconds,
-        r.fusion_seconds
+        r.solver_converged
     );
     let s = &r.fusion_stage_seconds;
     outln!(
-        "time: clouds {:.2} s, registration {:.2} s consecutive + {:.2} s groups, calibration {:.2} s, IMU offset profile {:.2} s, pose graph {:.2} s",
+        "time: clouds {:.2} s, fusion {:.2} s (registration {:.2} s consecutive + {:.2} s groups, calibration {:.2} s, IMU offset profile {:.2} s, pose graph {:.2} s)",
         r.cloud_seconds,
+        r.fusion_seconds,
         s.consecutive_registration,
         s.group_registration,
         s.calibration,
