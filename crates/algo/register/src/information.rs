@@ -20,6 +20,7 @@ pub(crate) const CHUNK: usize = 1024;
 
 /// The Jacobian row `[nᵀ, (p' × n)ᵀ]` of the point-to-plane residual at the
 /// aligned source point `p'` with target normal `n` (left perturbation).
+#[inline]
 pub fn point_to_plane_jacobian(p_aligned: &Vec3, n: &Vec3) -> Vec6 {
     let c = p_aligned.cross(n);
     Vec6::new(n.x, n.y, n.z, c.x, c.y, c.z)

@@ -100,6 +100,7 @@ impl System {
     /// Adds one weighted residual with its Jacobian row: `w jᵀj` to `H`
     /// (its lower triangle, each entry `(w j_a) j_b` as the full outer
     /// product would have it), `w r j` to `g`.
+    #[inline(always)]
     pub fn add_row(&mut self, j: &Vec6, r: f64, w: f64) {
         add_lower_outer(&mut self.lower, &(w * j), j);
         self.g += (w * r) * j;
@@ -236,6 +237,10 @@ impl Searched {
         nb
     }
 }
+
+/// A first search's bound is the nearest of the previous point's match and
+/// this many target points either side of it in index order.
+const HINT_NEIGHBORS: usize = 2;
 
 /// Absolute margin of the reuse tests, metres: far above the rounding of
 /// distances between points a few metres from the origin (~1e-15 m), far
@@ -428,7 +433,8 @@ fn is_small(step: &Vec6, config: &IcpConfig) -> bool {
 /// normal equations, if given (fixed chunks, summed in order:
 /// reproducible). The search of each point is bounded by the distance, at
 /// this transform, of its last match (`matches` on entry) or else of the
-/// previous point's match, which only prunes it: the match is the exact
+/// nearest of the previous point's match and its [`HINT_NEIGHBORS`] index
+/// neighbours either side, which only prunes it: the match is the exact
 /// nearest (ties to the lower index) whatever the bound. With `reuse`, a
 /// point whose match provably cannot have changed since its last search
 /// (see [`Searched`]) is not searched again, and each search made records
@@ -455,6 +461,25 @@ fn build_system<N: NearestNeighbors, O: Objective>(
             dx * dx + dy * dy + dz * dz
         })
     };
+    // The nearest of target point `j` and its neighbours in index order:
+    // a bound on the nearest distance, tighter than `j`'s alone where the
+    // cloud is stored in spatial order (voxel downsampling's output is;
+    // measured on the bench pairs' first pass: the median bound 1.3 -> 0.77
+    // mm against a true nearest distance of 0.6 mm).
+    let near_sq = |pa: &Vec3, j: u32| {
+        if j == NO_MATCH {
+            return f64::INFINITY;
+        }
+        let lo = (j as usize).saturating_sub(HINT_NEIGHBORS);
+        let hi = (j as usize + HINT_NEIGHBORS + 1).min(target.points.len());
+        target.points[lo.min(hi)..hi]
+            .iter()
+            .fold(f64::INFINITY, |m, q| {
+                let (dx, dy, dz) = (q.x - pa.x, q.y - pa.y, q.z - pa.z);
+                let d = dx * dx + dy * dy + dz * dz;
+                if d < m { d } else { m }
+            })
+    };
     let chunks: Vec<System> = source
         .points
         .par_chunks(CHUNK)
@@ -477,7 +502,7 @@ fn build_system<N: NearestNeighbors, O: Objective>(
                     }
                     None => {
                         let j = if *slot == NO_MATCH { previous } else { *slot };
-                        let bound_sq = (dist_sq(&pa, j) * (1.0 + BOUND_SLACK)).min(max_sq);
+                        let bound_sq = (near_sq(&pa, j) * (1.0 + BOUND_SLACK)).min(max_sq);
                         search
                             .nearest_within_sq(&pa, bound_sq)
                             .filter(|nb| nb.distance_sq <= max_sq)

@@ -14,6 +14,7 @@ struct PointToPlane<'a> {
 }
 
 impl Objective for PointToPlane<'_> {
+    #[inline(always)]
     fn linearize(
         &self,
         _i: usize,

@@ -42,6 +42,20 @@ const X_SPLIT: f64 = 2.0;
 /// test (rounding of the cell coordinates).
 const SLACK: f64 = 1e-9;
 
+/// Absolute slack on the same, metres: a point and a query a rounding error
+/// apart (a bound near zero, where a relative slack covers nothing) may
+/// fall either side of a cell edge. Far above the rounding of cell
+/// coordinates (about 1e-16 of the grid's extent), far below any distance
+/// that matters.
+const SLACK_M: f64 = 1e-9;
+
+/// An indexed point: its coordinates and its index in the given slice.
+#[derive(Clone, Copy, Debug)]
+struct Entry {
+    p: [f64; 3],
+    index: u32,
+}
+
 /// Dense grid over the finite points of a cloud.
 #[derive(Debug)]
 pub struct DenseGrid {
@@ -52,10 +66,9 @@ pub struct DenseGrid {
     dims: [usize; 3],
     /// Cell `c` (x fastest) holds `points[starts[c]..starts[c + 1]]`.
     starts: Vec<u32>,
-    /// Points in cell order.
-    points: Vec<[f64; 3]>,
-    /// Original index of each point in cell order.
-    indices: Vec<u32>,
+    /// Points in cell order, each with its original index (one array: a
+    /// row's scan walks one pointer).
+    points: Vec<Entry>,
     /// Number of points given, finite or not.
     len: usize,
 }
@@ -123,14 +136,21 @@ impl DenseGrid {
         for c in 1..starts.len() {
             starts[c] += starts[c - 1];
         }
-        let mut sorted = vec![[0.0; 3]; count];
-        let mut indices = vec![0u32; count];
+        let mut sorted = vec![
+            Entry {
+                p: [0.0; 3],
+                index: 0
+            };
+            count
+        ];
         for (i, (p, &c)) in points.iter().zip(&cells).enumerate().rev() {
             if c != u32::MAX {
                 let slot = &mut starts[c as usize];
                 *slot -= 1;
-                sorted[*slot as usize] = [p.x, p.y, p.z];
-                indices[*slot as usize] = i as u32;
+                sorted[*slot as usize] = Entry {
+                    p: [p.x, p.y, p.z],
+                    index: i as u32,
+                };
             }
         }
         Some(Self {
@@ -140,7 +160,6 @@ impl DenseGrid {
             dims,
             starts,
             points: sorted,
-            indices,
             len: points.len(),
         })
     }
@@ -149,6 +168,7 @@ impl DenseGrid {
     /// `query`, ties to the lower index; `None` if there is none or the query
     /// is not finite. Any bound works; one up to the build's visits at most
     /// 27 cells, a tight one (the last match's distance) far fewer.
+    #[inline]
     pub fn nearest_within_sq(&self, query: &Vec3, max_sq: f64) -> Option<Neighbor> {
         // Index u32::MAX loses every tie, so a point at exactly `max_sq` wins.
         let mut best = (max_sq, u32::MAX);
@@ -172,6 +192,7 @@ impl DenseGrid {
     /// the nearest alone (rows are pruned by the second's distance, not the
     /// first's); what it buys is a test, after the query moves by `δ`, that
     /// the nearest cannot have changed: `d(new, nearest) + δ < √bound`.
+    #[inline]
     pub fn nearest_two_within_sq(&self, query: &Vec3, max_sq: f64) -> (Option<Neighbor>, f64) {
         let mut best = (max_sq, u32::MAX);
         let mut second = max_sq;
@@ -223,7 +244,7 @@ impl DenseGrid {
             return;
         }
         // In grid units (cell edge 1) from here on.
-        let reach_m = max_sq.sqrt() * (1.0 + SLACK);
+        let reach_m = max_sq.sqrt() * (1.0 + SLACK) + SLACK_M;
         let u = [0, 1, 2].map(|k| (query[k] - self.origin[k]) * self.inv_cell[k]);
         // Cell range per axis, clamped to the grid; empty if the ball misses it.
         let mut range = [(0i64, 0i64); 3];
@@ -248,22 +269,26 @@ impl DenseGrid {
             let d = if d > 0.0 { d } else { 0.0 };
             d * d
         };
+        // A row is skipped when its gap exceeds √bound + SLACK_M; squared,
+        // bound + 2 √bound SLACK_M + SLACK_M², of which the middle term is
+        // at most 2 reach SLACK_M (the bound only shrinks): one constant.
+        let skip_slack_m2 = 2.0 * reach_m * SLACK_M + SLACK_M * SLACK_M;
         let mut bound = max_sq;
         let (nx, ny) = (self.dims[0] as i64, self.dims[1] as i64);
         for z in range[2].0..=range[2].1 {
             let gz = gap_sq(u[2], z) * cz_sq;
             for y in range[1].0..=range[1].1 {
                 // Every point of this row is at least this far from the query.
-                if gz + gap_sq(u[1], y) * cy_sq > bound * (1.0 + SLACK) {
+                if gz + gap_sq(u[1], y) * cy_sq > bound * (1.0 + SLACK) + skip_slack_m2 {
                     continue;
                 }
                 // The row's cells from x0 to x1 are one contiguous run.
                 let row = (nx * (y + ny * z)) as usize;
                 let s = self.starts[row + range[0].0 as usize] as usize;
                 let e = self.starts[row + range[0].1 as usize + 1] as usize;
-                for (p, &i) in self.points[s..e].iter().zip(&self.indices[s..e]) {
+                for &Entry { p, index } in &self.points[s..e] {
                     let (dx, dy, dz) = (p[0] - query.x, p[1] - query.y, p[2] - query.z);
-                    bound = visit(i, dx * dx + dy * dy + dz * dz);
+                    bound = visit(index, dx * dx + dy * dy + dz * dz);
                 }
             }
         }
@@ -435,6 +460,32 @@ mod tests {
                         second.min(d * d),
                         "{name}: query {q:?}, bound {d}"
                     );
+                }
+            }
+        }
+    }
+
+    /// A bound equal to the distance of a point a rounding error away (the
+    /// tightest bound a caller can hold: that point's own distance) finds
+    /// it, also when the two lie either side of a cell edge.
+    #[test]
+    fn a_bound_at_a_rounding_error_finds_the_point() {
+        for (name, points, max_dist) in cases() {
+            let grid =
+                DenseGrid::new(&points, max_dist).unwrap_or_else(|| panic!("{name}: no grid"));
+            let oracle = BruteForce::new(&points);
+            for p in points.iter().filter(|p| p.x.is_finite()).step_by(5) {
+                for k in 0..3 {
+                    for step in [-2.0, -1.0, 1.0, 2.0] {
+                        let mut q = *p;
+                        q[k] += step * f64::EPSILON * p[k].abs().max(f64::MIN_POSITIVE);
+                        let d_sq = (q - p).norm_squared();
+                        let truth = oracle.nearest_within(&q, d_sq.sqrt() * (1.0 + 1e-12));
+                        let ours = grid.nearest_within_sq(&q, d_sq);
+                        assert!(ours.is_some(), "{name}: {q:?} off {p:?} by {d_sq:e}");
+                        assert_eq!(ours, truth.filter(|n| n.distance_sq <= d_sq), "{name}");
+                        assert_eq!(grid.nearest_two_within_sq(&q, d_sq).0, ours, "{name}");
+                    }
                 }
             }
         }
