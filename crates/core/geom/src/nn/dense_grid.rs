@@ -7,9 +7,12 @@
 //! for, so a bounded query visits at most 3 x 3 rows of cells, usually 2 x 2,
 //! and skips rows whose box is farther than the bound (or, for the nearest
 //! one, than the best point so far). Points are stored by cell
-//! (compressed-row layout: one offset per cell), so a row of cells along x
-//! is one contiguous run whatever its length: cells half as wide along x
-//! trim the run to the ball's extent at no cost in rows. No
+//! (compressed-row layout: one offset per cell, and only for the span of
+//! each row between its first and last occupied cell: a surface crosses few
+//! cells of its box, so this is about a tenth of the cells and a grid builds
+//! in a fraction of the time), so a row of cells along x is one contiguous
+//! run whatever its length: cells half as wide along x trim the run to the
+//! ball's extent at no cost in rows. No
 //! allocation per query and no tree descent: on TrueDepth ear clouds (1 mm
 //! voxels, a 2 mm gate or a 3 mm normal radius) it is several times faster
 //! than the k-d tree. Exact: every query returns what [`super::BruteForce`]
@@ -64,7 +67,15 @@ pub struct DenseGrid {
     cell_m: [f64; 3],
     inv_cell: [f64; 3],
     dims: [usize; 3],
-    /// Cell `c` (x fastest) holds `points[starts[c]..starts[c + 1]]`.
+    /// Row `r = y + ny z` (the cells along x at `(y, z)`) as `(base, x0)`:
+    /// its cells from `x0` to the last occupied one have slots
+    /// `starts[base..rows[r + 1].0 - 1]`, and one more slot ends the row
+    /// (an empty row has none). One sentinel row closes the list. Only the
+    /// occupied span of each row costs memory: about a tenth of the dense
+    /// grid on TrueDepth ear clouds (a surface crosses few cells of a box).
+    rows: Vec<(u32, u32)>,
+    /// Slot `base + k` of a row: the first point of its cell `x0 + k` in
+    /// `points`, so a run of cells is `points[starts[a]..starts[b + 1]]`.
     starts: Vec<u32>,
     /// Points in cell order, each with its original index (one array: a
     /// row's scan walks one pointer).
@@ -85,14 +96,17 @@ impl DenseGrid {
         if !(max_dist_m > 0.0 && max_dist_m.is_finite()) || too_many {
             return None;
         }
-        let finite = |p: &&Vec3| p.iter().all(|x| x.is_finite());
+        // One test for all three coordinates: `0 x` is ±0 for a finite x,
+        // NaN otherwise.
+        let finite = |p: &&Vec3| p.x * 0.0 + p.y * 0.0 + p.z * 0.0 == 0.0;
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
         let mut count = 0usize;
         for p in points.iter().filter(finite) {
             for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
+                // Plain comparisons: the coordinates are finite.
+                lo[k] = if p[k] < lo[k] { p[k] } else { lo[k] };
+                hi[k] = if p[k] > hi[k] { p[k] } else { hi[k] };
             }
             count += 1;
         }
@@ -114,27 +128,59 @@ impl DenseGrid {
             edge_m *= CELL_GROWTH;
         };
         let inv_cell = cell_m.map(|c| 1.0 / c);
+        // (row, x) of each point's cell; u32::MAX for a non-finite point.
         let cell_of = |p: &Vec3| {
             let c = |k: usize| (((p[k] - lo[k]) * inv_cell[k]) as i64).clamp(0, dims[k] as i64 - 1);
-            (c(0) + dims[0] as i64 * (c(1) + dims[1] as i64 * c(2))) as u32
+            ((c(1) + dims[1] as i64 * c(2)) as u32, c(0) as u32)
         };
-        // Counting sort by cell; within a cell the original order is kept.
-        let cells: Vec<u32> = points
+        let cells: Vec<(u32, u32)> = points
             .iter()
-            .map(|p| if finite(&p) { cell_of(p) } else { u32::MAX })
+            .map(|p| {
+                if finite(&p) {
+                    cell_of(p)
+                } else {
+                    (u32::MAX, 0)
+                }
+            })
             .collect();
-        let mut starts = vec![0u32; dims[0] * dims[1] * dims[2] + 1];
-        for &c in cells.iter().filter(|&&c| c != u32::MAX) {
-            starts[c as usize] += 1;
+        // Each row's occupied span, then its slots.
+        let num_rows = dims[1] * dims[2];
+        let mut span = vec![(u32::MAX, 0u32); num_rows];
+        for &(r, x) in cells.iter().filter(|c| c.0 != u32::MAX) {
+            let s = &mut span[r as usize];
+            *s = (s.0.min(x), s.1.max(x));
         }
-        let occupied = starts.iter().filter(|&&n| n > 0).count();
+        let mut rows = Vec::with_capacity(num_rows + 1);
+        let mut total = 0u32;
+        for &(x0, x1) in &span {
+            rows.push((total, x0));
+            if x0 <= x1 {
+                total += x1 - x0 + 2;
+            }
+        }
+        rows.push((total, 0));
+        // Counting sort by cell; within a cell the original order is kept.
+        let slot_of = |(r, x): (u32, u32)| {
+            let (base, x0) = rows[r as usize];
+            (base + x - x0) as usize
+        };
+        let mut starts = vec![0u32; total as usize];
+        let mut occupied = 0usize;
+        for &c in cells.iter().filter(|c| c.0 != u32::MAX) {
+            let n = &mut starts[slot_of(c)];
+            occupied += usize::from(*n == 0);
+            *n += 1;
+        }
         if count as f64 > MAX_MEAN_OCCUPANCY * occupied as f64 {
             return None;
         }
-        // Running sums: each cell's end; filled from the back, each point
-        // moves its cell's end down to its own slot, so ends become starts.
-        for c in 1..starts.len() {
-            starts[c] += starts[c - 1];
+        // Running sums: each cell's end (a row's closing slot holds no
+        // points: the row's end); filled from the back, each point moves its
+        // cell's end down to its own slot, so ends become starts.
+        let mut sum = 0u32;
+        for n in &mut starts {
+            sum += *n;
+            *n = sum;
         }
         let mut sorted = vec![
             Entry {
@@ -144,8 +190,8 @@ impl DenseGrid {
             count
         ];
         for (i, (p, &c)) in points.iter().zip(&cells).enumerate().rev() {
-            if c != u32::MAX {
-                let slot = &mut starts[c as usize];
+            if c.0 != u32::MAX {
+                let slot = &mut starts[slot_of(c)];
                 *slot -= 1;
                 sorted[*slot as usize] = Entry {
                     p: [p.x, p.y, p.z],
@@ -158,6 +204,7 @@ impl DenseGrid {
             cell_m,
             inv_cell,
             dims,
+            rows,
             starts,
             points: sorted,
             len: points.len(),
@@ -274,7 +321,7 @@ impl DenseGrid {
         // at most 2 reach SLACK_M (the bound only shrinks): one constant.
         let skip_slack_m2 = 2.0 * reach_m * SLACK_M + SLACK_M * SLACK_M;
         let mut bound = max_sq;
-        let (nx, ny) = (self.dims[0] as i64, self.dims[1] as i64);
+        let ny = self.dims[1] as i64;
         for z in range[2].0..=range[2].1 {
             let gz = gap_sq(u[2], z) * cz_sq;
             for y in range[1].0..=range[1].1 {
@@ -282,10 +329,20 @@ impl DenseGrid {
                 if gz + gap_sq(u[1], y) * cy_sq > bound * (1.0 + SLACK) + skip_slack_m2 {
                     continue;
                 }
-                // The row's cells from x0 to x1 are one contiguous run.
-                let row = (nx * (y + ny * z)) as usize;
-                let s = self.starts[row + range[0].0 as usize] as usize;
-                let e = self.starts[row + range[0].1 as usize + 1] as usize;
+                // The row's cells from x0 to x1 are one contiguous run (its
+                // occupied span's part of them).
+                let row = (y + ny * z) as usize;
+                let (base, x0) = self.rows[row];
+                let end = self.rows[row + 1].0;
+                let (a, b) = (range[0].0 as u32, range[0].1 as u32 + 1);
+                // Slots a..b of the row's own (an empty row's x0 is u32::MAX).
+                let cells = (end - base).saturating_sub(1);
+                let (a, b) = (a.saturating_sub(x0), b.saturating_sub(x0).min(cells));
+                if a >= b {
+                    continue;
+                }
+                let s = self.starts[(base + a) as usize] as usize;
+                let e = self.starts[(base + b) as usize] as usize;
                 for &Entry { p, index } in &self.points[s..e] {
                     let (dx, dy, dz) = (p[0] - query.x, p[1] - query.y, p[2] - query.z);
                     bound = visit(index, dx * dx + dy * dy + dz * dz);
