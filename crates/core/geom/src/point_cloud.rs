@@ -56,7 +56,12 @@ impl PointCloud {
                 expected: self.points.len(),
             });
         }
-        if !self.points.iter().all(|p| p.iter().all(|x| x.is_finite())) {
+        // One test per point: `0 x` is ±0 for a finite x, NaN otherwise.
+        if !self
+            .points
+            .iter()
+            .all(|p| p.x * 0.0 + p.y * 0.0 + p.z * 0.0 == 0.0)
+        {
             return Err(GeomError::NonFinite("point cloud points"));
         }
         Ok(())
@@ -149,6 +154,17 @@ mod tests {
         c.normals = None;
         c.points.push(Vec3::new(f64::NAN, 0.0, 0.0));
         assert!(c.validate().is_err());
+        // Every non-finite value in every coordinate; large finite ones pass.
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for k in 0..3 {
+                let mut p = Vec3::new(f64::MAX, -f64::MAX, f64::MIN_POSITIVE);
+                p[k] = bad;
+                let c = PointCloud::from_points(vec![Vec3::zeros(), p]);
+                assert!(c.validate().is_err(), "{p:?}");
+            }
+        }
+        let big = PointCloud::from_points(vec![Vec3::new(f64::MAX, -f64::MAX, -0.0)]);
+        assert!(big.validate().is_ok());
     }
 
     #[test]

@@ -38,8 +38,8 @@ pub fn icp_point_to_plane(
     guess_target_from_source: &Se3,
     config: &IcpConfig,
 ) -> Result<IcpResult, RegisterError> {
-    check_inputs(source, target, guess_target_from_source, config)?;
-    // The loop searches a grid it builds itself; the tree is its fallback.
+    // The loop searches a grid it builds itself; the tree is its fallback
+    // (the inputs are checked once, by the call below).
     let tree = OnceLock::new();
     let index = LazyKdTree::new(&target.points, &tree);
     icp_point_to_plane_with_index(source, target, &index, guess_target_from_source, config)

@@ -552,6 +552,16 @@ mod tests {
     fn empty_dense_and_non_finite_inputs() {
         assert!(DenseGrid::new(&[], 0.01).is_none());
         assert!(DenseGrid::new(&[Vec3::new(f64::NAN, 0.0, 0.0)], 0.01).is_none());
+        assert!(DenseGrid::new(&[Vec3::new(0.0, f64::INFINITY, 0.0)], 0.01).is_none());
+        assert!(DenseGrid::new(&[Vec3::new(0.0, 0.0, f64::NEG_INFINITY)], 0.01).is_none());
+        // A non-finite point among finite ones is not indexed.
+        let mixed = [
+            Vec3::new(0.0, f64::INFINITY, 0.0),
+            Vec3::new(0.001, 0.0, 0.0),
+        ];
+        let grid = DenseGrid::new(&mixed, 0.01).unwrap();
+        let near = grid.nearest_within_sq(&Vec3::zeros(), 1.0).unwrap();
+        assert_eq!(near.index, 1);
         assert!(DenseGrid::new(&[Vec3::zeros()], 0.0).is_none());
         // A gate spanning the whole cloud: the k-d tree is the better index.
         let blob: Vec<Vec3> = (0..200)
