@@ -56,12 +56,7 @@ impl PointCloud {
                 expected: self.points.len(),
             });
         }
-        // One test per point: `0 x` is ±0 for a finite x, NaN otherwise.
-        if !self
-            .points
-            .iter()
-            .all(|p| p.x * 0.0 + p.y * 0.0 + p.z * 0.0 == 0.0)
-        {
+        if !self.points.iter().all(is_finite_point) {
             return Err(GeomError::NonFinite("point cloud points"));
         }
         Ok(())
@@ -139,6 +134,14 @@ impl PointCloud {
                 .fold((first, first), |(lo, hi), p| (lo.inf(p), hi.sup(p))),
         )
     }
+}
+
+/// Whether all three coordinates are finite, in one comparison (`0 x` is
+/// ±0 for a finite `x`, NaN otherwise): what a pass over every point of a
+/// cloud tests.
+#[inline]
+pub(crate) fn is_finite_point(p: &Vec3) -> bool {
+    p.x * 0.0 + p.y * 0.0 + p.z * 0.0 == 0.0
 }
 
 #[cfg(test)]

@@ -20,6 +20,7 @@
 //! searched ball grows until it holds k points) but are not what it is for.
 
 use super::{NearestNeighbors, Neighbor, sort_neighbors};
+use crate::point_cloud::is_finite_point;
 use crate::types::Vec3;
 
 /// Cells at most per indexed point (plus [`MIN_CELL_BUDGET`]); a grid that
@@ -96,9 +97,7 @@ impl DenseGrid {
         if !(max_dist_m > 0.0 && max_dist_m.is_finite()) || too_many {
             return None;
         }
-        // One test for all three coordinates: `0 x` is ±0 for a finite x,
-        // NaN otherwise.
-        let finite = |p: &&Vec3| p.x * 0.0 + p.y * 0.0 + p.z * 0.0 == 0.0;
+        let finite = |p: &&Vec3| is_finite_point(p);
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
         let mut count = 0usize;
